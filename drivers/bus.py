@@ -33,6 +33,7 @@ from smhw.drivers.errors import (
     UnknownServoError,
     UnsupportedError,
 )
+from smhw.drivers.fastpath import field_decoder, field_encoder
 from smhw.drivers.port import DriverPort
 from smhw.drivers.results import GroupRead, ServoHealth, ServoInfo
 from smhw.drivers.url import COMMON_OPTIONS, Option
@@ -74,7 +75,7 @@ class _ReadEntry:
     id: int
     address: int
     length: int
-    fields: list[tuple[str, int, Register, Literal["little", "big"]]]  # name, offset, register, order
+    fields: list[tuple[str, int, int, Callable[[bytes], int]]]  # name, offset, end, decoder
 
 
 @dataclass
@@ -83,7 +84,8 @@ class _WriteEntry:
     register: Register
     lo: int
     hi: int
-    byteorder: Literal["little", "big"]
+    encode: Callable[[int], bytes]
+    after: bool  # an EEPROM or torque write: the bus's cached servo state must follow it
 
 
 def supported_bauds(family: str, protocols: Iterable[str] | None = None) -> list[int]:
@@ -142,6 +144,7 @@ class ServoBus(ABC):
         self._bounds: dict[tuple[int, str], tuple[int, int]] = {}
         self._read_plans: dict[tuple[tuple[str, ...], tuple[int, ...]], list[_ReadEntry]] = {}
         self._write_plans: dict[tuple[str, tuple[int, ...]], list[_WriteEntry]] = {}
+        self._checked_ids: set[tuple[int, ...]] = set()
         self._verdicts: dict[int, StatusVerdict] = {}
         self._closed = False
         self.sim: Any = None
@@ -395,12 +398,11 @@ class ServoBus(ABC):
                     if data is None:
                         continue
                     if single:
-                        _, off, reg, order = entry.fields[0]
-                        result[entry.id] = reg.from_raw(unpack_raw(data[off : off + reg.size], order))
+                        _, off, end, decode = entry.fields[0]
+                        result[entry.id] = decode(data[off:end])
                     else:
                         result[entry.id] = {
-                            name: reg.from_raw(unpack_raw(data[off : off + reg.size], order))
-                            for name, off, reg, order in entry.fields
+                            name: decode(data[off:end]) for name, off, end, decode in entry.fields
                         }
             return result
 
@@ -424,15 +426,17 @@ class ServoBus(ABC):
                 if value < entry.lo or value > entry.hi:
                     self._check_range(entry.id, entry.register, value, entry.lo, entry.hi)
                 reg = entry.register
-                data = pack_raw(reg.to_raw(value), reg.size, entry.byteorder)
-                groups.setdefault((reg.address, reg.size), []).append((entry.id, data))
+                key = (reg.address, reg.size)
+                items = groups.get(key)
+                if items is None:
+                    items = groups[key] = []
+                items.append((entry.id, entry.encode(value)))
             if plan[0].register.area == "EEPROM":
                 for entry in plan:
                     self._check_torque_off(entry.id, self._models[entry.id], entry.register)
             for (address, size), items in groups.items():
                 self._xfer_sync_write(address, size, items)
-            reg0 = plan[0].register
-            if reg0.area == "EEPROM" or register == self._models[plan[0].id].roles.get("torque_enable"):
+            if plan[0].after:
                 for entry in plan:
                     self._after_write(entry.id, self._models[entry.id], entry.register, int(values[entry.id]))
 
@@ -442,10 +446,14 @@ class ServoBus(ABC):
                 raise BusError("no servos identified yet: pass the servo IDs, or ping()/scan() first")
             return tuple(sorted(self._models))
         ids = tuple(servos)
+        if ids in self._checked_ids:
+            return ids
         for servo in ids:
             self._check_id(servo)
         if len(set(ids)) != len(ids):
             raise BusError(f"servo IDs repeated in {list(ids)}")
+        if len(self._checked_ids) < 256:  # the few ID lists a control loop uses, not every one
+            self._checked_ids.add(ids)
         return ids
 
     def _plan_read(
@@ -472,7 +480,10 @@ class ServoBus(ABC):
                     )
             start = regs[0].address
             length = regs[-1].address + regs[-1].size - start
-            fields = [(r.name, r.address - start, r, model.byteorder) for r in regs]
+            fields = [
+                (r.name, r.address - start, r.address - start + r.size, field_decoder(r, model.byteorder))
+                for r in regs
+            ]
             plan.append(_ReadEntry(servo, start, length, fields))
         if complete:
             self._read_plans[(names, ids)] = plan
@@ -485,7 +496,8 @@ class ServoBus(ABC):
             reg = self._register(servo, model, register)
             self._check_writable(servo, reg)
             lo, hi = self._bounds_for(servo, model, reg)
-            plan.append(_WriteEntry(servo, reg, lo, hi, model.byteorder))
+            after = reg.area == "EEPROM" or register == model.roles.get("torque_enable")
+            plan.append(_WriteEntry(servo, reg, lo, hi, field_encoder(reg, model.byteorder), after))
         self._write_plans[(register, ids)] = plan
         return plan
 
@@ -497,17 +509,27 @@ class ServoBus(ABC):
         last: dict[int, Fail] = {}
         fast = self._fast_read_ok(pending)
         tries = 0
+        requests = [(e.id, e.address, e.length) for e in plan]
         while pending and tries <= self.retries:
             tries += 1
-            replies = self._xfer_group_read([(i, by_id[i].address, by_id[i].length) for i in pending], fast)
+            if tries > 1:
+                requests = [(i, by_id[i].address, by_id[i].length) for i in pending]
+            replies = self._xfer_group_read(requests, fast)
             fast = False  # retries use the per-servo transaction, which isolates a failing servo
             still = []
+            healths = self._health
             for servo in pending:
-                health = self._health_of(servo)
+                health = healths.get(servo) or self._health_of(servo)
                 health.transactions += 1
+                reply = replies.get(servo) or Fail("timeout")
+                if tries == 1 and not isinstance(reply, Fail):
+                    data, status = reply
+                    if not status and len(data) >= by_id[servo].length:
+                        health.consecutive_failures = 0  # the healthy case, in short
+                        got[servo] = data
+                        continue
                 if tries > 1:
                     health.retries += 1
-                reply = replies.get(servo) or Fail("timeout")
                 if isinstance(reply, Fail):
                     self._note_fail(health, reply, "SYNC_READ", label)
                     last[servo] = reply

@@ -1,10 +1,12 @@
 """Dynamixel buses, Protocol 2.0 (X series) and 1.0 (AX/MX), on the ROBOTIS ``dynamixel_sdk``.
 
-Every packet is built, framed and checked by the SDK's own handlers (with the stuffing fixes of
-:mod:`smhw.drivers.sdk_fixes`); this module decides which transactions to send, sizes their
-deadlines, and files the replies. Group reads: Protocol 2.0 SYNC_READ (FAST_SYNC_READ when every
-servo's firmware has it: X430/X540 45+, X330 46+), BULK_READ when the servos' layouts differ;
-Protocol 1.0 has no SYNC_READ, so BULK_READ.
+Packets are built, framed and checked by the SDK's own handlers (with the stuffing fixes of
+:mod:`smhw.drivers.sdk_fixes`), except the control cycle's Protocol 2.0 SYNC_WRITE and SYNC_READ:
+:mod:`smhw.drivers.fastpath` builds those in the SDK's exact bytes and files a healthy reply train
+itself; any other train still goes to the SDK's framing. This module decides which transactions
+to send, sizes their deadlines, and files the replies. Group reads: Protocol 2.0 SYNC_READ
+(FAST_SYNC_READ when every servo's firmware has it: X430/X540 45+, X330 46+), BULK_READ when the
+servos' layouts differ; Protocol 1.0 has no SYNC_READ, so BULK_READ.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from dynamixel_sdk.protocol1_packet_handler import Protocol1PacketHandler
 from smhw.drivers.bus import Fail, Reply, ServoBus, StatusVerdict
 from smhw.drivers.collect import Layout, collect
 from smhw.drivers.errors import BusError, PortError
+from smhw.drivers.fastpath import dxl2_status_train, dxl2_sync_write
 from smhw.drivers.sdk_fixes import Protocol2Handler, p1_bulk_read_tx
 from smhw.drivers.url import COMMON_OPTIONS, Option, choice_option, int_option
 from smhw.protocol import dxl1, dxl2
@@ -81,6 +84,7 @@ class DynamixelBus(ServoBus):
         self.fast_sync_read = fast_sync_read
         self.max_id = 252 if protocol == 2 else 253
         self.ph: Any = Protocol2Handler() if protocol == 2 else Protocol1PacketHandler()
+        self._sync_read_packets: dict[tuple[int, int, tuple[int, ...], bool], bytes] = {}
 
     @property
     def protocol(self) -> str:
@@ -184,6 +188,10 @@ class DynamixelBus(ServoBus):
 
     # -- group exchanges -------------------------------------------------------------------------
     def _xfer_sync_write(self, address: int, length: int, items: Sequence[tuple[int, bytes]]) -> None:
+        if self._p2():
+            self.port.is_using = False
+            self.port.send(dxl2_sync_write(address, length, items))
+            return
         param: list[int] = []
         for servo, data in items:
             param.append(servo)
@@ -213,24 +221,40 @@ class DynamixelBus(ServoBus):
         ids = [servo for servo, _, _ in requests]
         if len(layouts) == 1:
             ((address, length),) = layouts
-            result = self.ph.syncReadTx(port, address, length, ids, len(ids), fast)
-            fail = self._comm(result, "SYNC_READ")
-            if fail is not None:
-                return dict.fromkeys(ids, fail)
-            if fast:
-                return self._fast_reply(ids, length)
-            total = len(ids) * (P2_STATUS_OVERHEAD + length)
-        else:
-            param = []
-            for servo, address, length in requests:
-                param += (servo, address & 0xFF, address >> 8, length & 0xFF, length >> 8)
-            fail = self._comm(self.ph.bulkReadTx(port, param, len(param), False), "BULK_READ")
-            if fail is not None:
-                return dict.fromkeys(ids, fail)
-            total = sum(P2_STATUS_OVERHEAD + n for n in lengths.values())  # the SDK's is short (D7)
+            return self._sync_read(ids, address, length, fast)
+        param = []
+        for servo, address, length in requests:
+            param += (servo, address & 0xFF, address >> 8, length & 0xFF, length >> 8)
+        fail = self._comm(self.ph.bulkReadTx(port, param, len(param), False), "BULK_READ")
+        if fail is not None:
+            return dict.fromkeys(ids, fail)
+        total = sum(P2_STATUS_OVERHEAD + n for n in lengths.values())  # the SDK's is short (D7)
         port.expect(total, len(ids))
         port.fill(total)
         return collect(lambda: self.ph.rxPacket(port, False), port, lengths, P2_LAYOUT)
+
+    def _sync_read(self, ids: list[int], address: int, length: int, fast: bool) -> dict[int, Reply | Fail]:
+        """Protocol 2.0 (FAST_)SYNC_READ: the request is built once per layout and ID list; a
+        healthy reply train is filed by :func:`dxl2_status_train`, anything else by the SDK."""
+        port = self.port
+        key = (address, length, tuple(ids), fast)
+        packet = self._sync_read_packets.get(key)
+        if packet is None:
+            instruction = rd.INST_FAST_SYNC_READ if fast else rd.INST_SYNC_READ
+            params = dxl2.sync_read_params(address, length, ids)
+            packet = dxl2.encode_instruction(rd.BROADCAST_ID, instruction, params)
+            self._sync_read_packets[key] = packet
+        port.send(packet)
+        if fast:
+            return self._fast_reply(ids, length)
+        total = len(ids) * (P2_STATUS_OVERHEAD + length)
+        port.expect(total, len(ids))
+        port.fill(total)
+        train = dxl2_status_train(port.buffered(), ids, length)
+        if train is not None:
+            port.consume(total)
+            return dict(train)
+        return collect(lambda: self.ph.rxPacket(port, False), port, dict.fromkeys(ids, length), P2_LAYOUT)
 
     def _fast_reply(self, ids: Sequence[int], length: int) -> dict[int, Reply | Fail]:
         """One combined FAST_SYNC_READ reply; on damage, keep every segment whose running CRC

@@ -1,6 +1,8 @@
 """Feetech buses (STS series, little-endian; SCS series, big-endian) on ``scservo_sdk``.
 
-The SDK's packet handler frames, checksums and parses every packet, but its word helpers read a
+The SDK's packet handler frames, checksums and parses the packets (the control cycle's SYNC_WRITE
+and SYNC_READ are built in its exact bytes by :mod:`smhw.drivers.fastpath`, which also files a
+healthy reply train; anything else goes to the SDK's framing), but its word helpers read a
 process-wide byte order (``SCS_END``, defect F1). This driver only uses the byte-level calls and
 packs each field in its servo's own byte order (from the model), so STS and SCS servos work in
 one process, even on one bus, whatever anyone else sets ``SCS_END`` to.
@@ -20,6 +22,7 @@ from scservo_sdk.protocol_packet_handler import protocol_packet_handler
 from smhw.drivers.bus import Fail, Reply, ServoBus, StatusVerdict
 from smhw.drivers.collect import Layout, collect
 from smhw.drivers.errors import PortError
+from smhw.drivers.fastpath import feetech_status_train, feetech_sync_read, feetech_sync_write
 from smhw.drivers.url import COMMON_OPTIONS, Option
 from smhw.protocol import feetech
 from smhw.servos import ServoModel
@@ -53,6 +56,7 @@ class FeetechBus(ServoBus):
         super().__init__(transport, **common)
         # Not scservo_sdk.PacketHandler(end): that would set the process-wide byte order (F1).
         self.ph: Any = protocol_packet_handler()
+        self._sync_read_packets: dict[tuple[int, int, tuple[int, ...]], bytes] = {}
 
     @property
     def protocol(self) -> str:
@@ -141,12 +145,8 @@ class FeetechBus(ServoBus):
 
     # -- group exchanges -------------------------------------------------------------------------
     def _xfer_sync_write(self, address: int, length: int, items: Sequence[tuple[int, bytes]]) -> None:
-        param: list[int] = []
-        for servo, data in items:
-            param.append(servo)
-            param += data
         self.port.is_using = False
-        self._comm(self.ph.syncWriteTxOnly(self.port, address, length, param, len(param)), "SYNC_WRITE")
+        self.port.send(feetech_sync_write(address, length, items))
 
     def _xfer_group_read(
         self, requests: Sequence[tuple[int, int, int]], fast: bool
@@ -162,13 +162,19 @@ class FeetechBus(ServoBus):
                 out[servo] = self._xfer_read(servo, address, length)
         for (address, length), ids in groups.items():
             port.is_using = False
-            fail = self._comm(self.ph.syncReadTx(port, address, length, ids, len(ids)), "SYNC_READ")
-            if fail is not None:
-                out.update(dict.fromkeys(ids, fail))
-                continue
+            key = (address, length, tuple(ids))
+            packet = self._sync_read_packets.get(key)
+            if packet is None:
+                packet = self._sync_read_packets[key] = feetech_sync_read(address, length, ids)
+            port.send(packet)
             total = len(ids) * (STATUS_OVERHEAD + length)
             port.expect(total, len(ids))
             port.fill(total)
+            train = feetech_status_train(port.buffered(), ids, length)
+            if train is not None:  # the healthy case; otherwise the SDK frames what came
+                port.consume(total)
+                out.update(train)
+                continue
             out.update(collect(lambda: self.ph.rxPacket(port), port, dict.fromkeys(ids, length), LAYOUT))
         return out
 

@@ -64,6 +64,20 @@ class DriverPort(SdkPort):
             self._ahead += self.transport.read(missing, self._deadline)
         return len(self._ahead)
 
+    def send(self, packet: bytes) -> None:
+        """Send a whole packet as the SDKs' ``txPacket`` does: stale input is dropped first, so
+        a late reply to an earlier transaction cannot be taken for this one's."""
+        self.clearPort()
+        self.writePort(packet)
+
+    def buffered(self) -> bytes:
+        """The bytes read ahead so far, left in the buffer."""
+        return bytes(self._ahead)
+
+    def consume(self, nbytes: int) -> None:
+        """Drop the first ``nbytes`` buffered bytes (a reply train the driver has filed)."""
+        del self._ahead[:nbytes]
+
     def unread(self, data: bytes | list[int]) -> None:
         """Put bytes back in front of the buffer (to re-frame them after a damaged packet)."""
         self._ahead[:0] = bytes(data)

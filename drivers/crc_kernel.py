@@ -1,0 +1,56 @@
+"""Compiled checks for the control cycle's packets (numba): the Protocol 2.0 CRC over a reply
+train and over a packet being built.
+
+Why compiled: the CRC is a loop over every byte, about 75 ns a byte in Python; a 6-servo SYNC_READ
+answer is 90 bytes. Compiled, checking the whole train costs about half a microsecond. Imported on
+the first group transaction only (:func:`smhw.drivers.fastpath.kernels`), so opening a bus or
+scanning does not pay numba's start-up. The table is derived from :func:`smhw.protocol.dxl2.crc16`.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from smhw.protocol.dxl2 import crc16
+
+CRC_TABLE = np.array([crc16(bytes((i,))) for i in range(256)], dtype=np.uint16)
+"""CRC-16/UMTS of each single byte: the usual byte-at-a-time table, derived from smhw.protocol."""
+
+_jit = numba.njit(cache=True, nogil=True)
+
+
+@_jit
+def crc16_of(data: bytes, start: int, end: int, table: np.ndarray) -> int:  # pragma: no cover - compiled
+    """CRC-16/UMTS of ``data[start:end]``."""
+    crc = 0
+    for i in range(start, end):
+        crc = ((crc << 8) ^ table[((crc >> 8) ^ data[i]) & 0xFF]) & 0xFFFF
+    return crc
+
+
+@_jit
+def dxl2_train_ok(data: bytes, ids: bytes, length: int, table: np.ndarray) -> bool:  # pragma: no cover
+    """True when ``data`` is exactly one unstuffed status packet per ID of ``ids``, in order,
+    each with ``length`` data bytes, instruction 0x55 and a good CRC."""
+    size = 11 + length
+    if len(data) != size * len(ids):
+        return False
+    for k in range(len(ids)):
+        p = k * size
+        if data[p] != 0xFF or data[p + 1] != 0xFF or data[p + 2] != 0xFD or data[p + 3] != 0:
+            return False
+        if (
+            data[p + 4] != ids[k]
+            or data[p + 5] != ((length + 4) & 0xFF)
+            or data[p + 6] != ((length + 4) >> 8)
+        ):
+            return False
+        if data[p + 7] != 0x55:
+            return False
+        crc = 0
+        for i in range(p, p + size - 2):
+            crc = ((crc << 8) ^ table[((crc >> 8) ^ data[i]) & 0xFF]) & 0xFFFF
+        if data[p + size - 2] != (crc & 0xFF) or data[p + size - 1] != (crc >> 8):
+            return False
+    return True

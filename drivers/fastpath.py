@@ -1,0 +1,139 @@
+"""The control cycle's hot path: group packets built and reply trains checked in a few bytes
+operations instead of the vendor SDKs' per-byte list code.
+
+Why: at 1 Mbps a 6-servo cycle leaves the host about 150 µs between the last reply and the next
+request before the loop falls below 90 % of the wire's bound, and the SDKs spend most of that
+building lists and summing checksums byte by byte. The bytes here are exactly the SDKs' (tests
+compare them with the SDK's own packets, byte stuffing included). A reply train is accepted only
+when it is precisely what a healthy bus sends — every reply present, in request order, its
+header, length, instruction and checksum right, nothing left over; anything else returns None and
+the driver hands the bytes to the SDK's own ``rxPacket`` framing, which sorts out lost, damaged
+and reordered replies servo by servo.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from functools import cache, partial
+from types import ModuleType
+
+from smhw.protocol.dxl2 import encode_instruction
+from smhw.protocol.fields import ByteOrder, pack_raw, unpack_raw
+from smhw.servos import Register
+
+DXL2_STATUS_HEAD = b"\xff\xff\xfd\x00"
+DXL2_STATUS = 0x55
+DXL2_SYNC_WRITE = 0x83
+DXL2_BROADCAST = 0xFE
+FEETECH_HEAD = b"\xff\xff"
+FEETECH_BROADCAST = 0xFE
+FEETECH_SYNC_WRITE = 0x83
+FEETECH_SYNC_READ = 0x82
+
+Replies = dict[int, tuple[bytes, int]]
+"""Servo ID -> (data bytes, error/status byte), as the drivers file replies."""
+
+
+@cache
+def kernels() -> ModuleType:
+    """:mod:`smhw.drivers.crc_kernel`, imported (and numba started) on first use."""
+    from smhw.drivers import crc_kernel
+
+    return crc_kernel
+
+
+# -- register fields ----------------------------------------------------------------------------------
+def field_encoder(reg: Register, byteorder: ByteOrder) -> Callable[[int], bytes]:
+    """A function value -> the field's bytes, the same as ``pack_raw(reg.to_raw(value))`` but one
+    C call for little-endian two's-complement and unsigned fields. The caller range-checks first."""
+    if byteorder == "little" or reg.size == 1:
+        if reg.sign == "twos":
+            return partial(int.to_bytes, length=reg.size, byteorder="little", signed=True)
+        if reg.sign == "unsigned":
+            return partial(int.to_bytes, length=reg.size, byteorder="little")
+    size = reg.size
+    return lambda value: pack_raw(reg.to_raw(value), size, byteorder)
+
+
+def field_decoder(reg: Register, byteorder: ByteOrder) -> Callable[[bytes], int]:
+    """A function field bytes -> value, the same as ``reg.from_raw(unpack_raw(data))``."""
+    if byteorder == "little" or reg.size == 1:
+        if reg.sign == "twos":
+            return partial(int.from_bytes, byteorder="little", signed=True)
+        if reg.sign == "unsigned":
+            return partial(int.from_bytes, byteorder="little")
+    return lambda data: reg.from_raw(unpack_raw(data, byteorder))
+
+
+# -- Dynamixel Protocol 2.0 -------------------------------------------------------------------------
+def dxl2_sync_write(address: int, length: int, items: Sequence[tuple[int, bytes]]) -> bytes:
+    """The SYNC_WRITE packet (broadcast ID, stuffed, CRC) for ``items`` of (ID, ``length`` bytes)."""
+    body = bytearray((DXL2_SYNC_WRITE, address & 0xFF, address >> 8, length & 0xFF, length >> 8))
+    for servo, data in items:
+        body.append(servo)
+        body += data
+    if b"\xff\xff\xfd" in body or len(body) > 1000:  # stuffing or an oversized packet: the codec
+        return encode_instruction(DXL2_BROADCAST, body[0], bytes(body[1:]))
+    n = len(body) + 2
+    packet = bytes((0xFF, 0xFF, 0xFD, 0x00, DXL2_BROADCAST, n & 0xFF, n >> 8)) + body
+    k = kernels()
+    crc = k.crc16_of(packet, 0, len(packet), k.CRC_TABLE)
+    return packet + bytes((crc & 0xFF, crc >> 8))
+
+
+def dxl2_status_train(buf: bytes | bytearray, ids: Sequence[int], length: int) -> Replies | None:
+    """The replies of a SYNC_READ of ``length`` bytes from ``ids``, if ``buf`` is exactly their
+    unstuffed status packets in order with good CRCs; otherwise None."""
+    data = bytes(buf)
+    k = kernels()
+    if not k.dxl2_train_ok(data, bytes(ids), length, k.CRC_TABLE):
+        return None
+    size = 11 + length
+    out: Replies = {}
+    pos = 0
+    for servo in ids:
+        out[servo] = (data[pos + 9 : pos + size - 2], data[pos + 8])
+        pos += size
+    return out
+
+
+# -- Feetech SCS/STS ----------------------------------------------------------------------------------
+def feetech_checksum(body: bytes | bytearray) -> int:
+    """The Feetech checksum: the inverted low byte of the sum of ID through the last parameter."""
+    return ~sum(body) & 0xFF
+
+
+def feetech_sync_write(address: int, length: int, items: Sequence[tuple[int, bytes]]) -> bytes:
+    """The SYNC_WRITE packet (broadcast ID, checksum) for ``items`` of (ID, ``length`` bytes)."""
+    params = bytearray((address, length))
+    for servo, data in items:
+        params.append(servo)
+        params += data
+    body = bytes((FEETECH_BROADCAST, len(params) + 2, FEETECH_SYNC_WRITE)) + params
+    return FEETECH_HEAD + body + bytes((feetech_checksum(body),))
+
+
+def feetech_sync_read(address: int, length: int, ids: Sequence[int]) -> bytes:
+    """The SYNC_READ request (broadcast ID, checksum) for ``length`` bytes at ``address``."""
+    body = bytes((FEETECH_BROADCAST, len(ids) + 4, FEETECH_SYNC_READ, address, length, *ids))
+    return FEETECH_HEAD + body + bytes((feetech_checksum(body),))
+
+
+def feetech_status_train(buf: bytes | bytearray, ids: Sequence[int], length: int) -> Replies | None:
+    """The replies of a SYNC_READ of ``length`` bytes from ``ids``, if ``buf`` is exactly their
+    status packets in order with good checksums; otherwise None."""
+    size = 6 + length
+    if len(buf) != size * len(ids):
+        return None
+    data = bytes(buf)
+    out: Replies = {}
+    pos = 0
+    for servo in ids:
+        end = pos + size
+        if data[pos : pos + 2] != FEETECH_HEAD or data[pos + 2] != servo or data[pos + 3] != length + 2:
+            return None
+        if data[end - 1] != feetech_checksum(data[pos + 2 : end - 1]):
+            return None
+        out[servo] = (data[pos + 5 : end - 1], data[pos + 4])
+        pos = end
+    return out
