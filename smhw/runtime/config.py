@@ -65,6 +65,9 @@ class BusSpec(_Strict):
     """Extra tries of a lost reply within one cycle (more costs the cycle's deadline)."""
     latency_ms: Annotated[float, Field(ge=0, le=100)] | None = None
     """USB adapter latency allowed in reply deadlines (default: the driver's; 1 ms on the simulator)."""
+    return_delay: Annotated[float, Field(ge=0, le=508e-6, allow_inf_nan=False)] | Literal["keep"] = 0.0
+    """Return Delay Time (s) set on this bus's servos at start where it differs (0 to 508e-6, in
+    2 µs steps); "keep" leaves the servos' own (smhw.runtime.settings)."""
 
 
 class ServoSpec(_Strict):

@@ -56,6 +56,7 @@ from smhw.runtime.config import Policy, Puppet
 from smhw.runtime.jointmap import GoalLimiter, JointMap, Ramp, ramp_duration
 from smhw.runtime.loop import Ticker, TimingSummary
 from smhw.runtime.recording import RuntimeRecorder
+from smhw.runtime.settings import apply_return_delay
 from smhw.runtime.watchdog import TEMPERATURE_MARGIN, FaultEvent, Thresholds, Watchdog
 
 log = logging.getLogger("smhw.runtime")
@@ -270,8 +271,9 @@ class Session:
         """Steps 1-2 of the lifecycle: identity, checks, present pose, torque on (or StartupError)."""
         puppet = self.puppet
         check_identity(puppet, self._links)
+        settings = apply_return_delay(puppet, self._links)
         ctx = CheckContext(puppet, self._links)
-        self.findings = run_checks(ctx, self.checks)
+        self.findings = settings + run_checks(ctx, self.checks)
         for f in self.findings:
             log.warning("start-up check: %s", f)
         thresholds = []
