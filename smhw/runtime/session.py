@@ -215,7 +215,10 @@ class Session:
             )
             for link in self._links
         }
-        self._slow = {link.name: _slow_groups(puppet, link) for link in self._links}
+        self._slow = {
+            link.name: _slow_slots(_slow_groups(puppet, link), link.ids, self.spec.slow_every)
+            for link in self._links
+        }
         self.recorder: RuntimeRecorder | None = None
         self.hooks: list[CycleHook] = []
         self._show_k0 = 0
@@ -612,6 +615,7 @@ class Session:
     # ---- bus I/O (runs on each link's thread) ---------------------------------------------
 
     def _slow_due(self, k: int) -> int | None:
+        """The cycle's place in the slow-register schedule (None: no slow read this cycle)."""
         every = self.spec.slow_every
         n = max((len(g) for g in self._slow.values()), default=0)
         if n == 0:
@@ -638,10 +642,10 @@ class Session:
         for sid in r.alerts:
             with contextlib.suppress(BusError):
                 out.alarms[sid] = link.bus.hardware_errors(sid)
-        groups = self._slow[link.name]
-        if slow is not None and slow < len(groups):
-            names = groups[slow]
-            good = [sid for sid in ids if sid in r]
+        slots = self._slow[link.name]
+        if slow is not None and slow < len(slots):
+            names, chunk = slots[slow]
+            good = [sid for sid in ids if sid in r and sid in chunk]
             if good:
                 g = link.bus.sync_read(names, good) if len(names) > 1 else None
                 if g is not None:
@@ -814,6 +818,24 @@ def warm_up(body: Body, targets: Sequence[Target]) -> None:
         scratch.observe(c.name, scratch.angles(c.name))
     scratch.advance(0.01)
     scratch.record_row()
+
+
+def _slow_slots(
+    groups: Sequence[tuple[str, ...]], ids: Sequence[int], every: int
+) -> list[tuple[tuple[str, ...], frozenset[int]]]:
+    """The slow reads of one bus as (registers, servo IDs) slots, one slot per slow cycle.
+
+    Why chunks: a slow read of every servo at once costs a whole extra group transaction in one
+    cycle (4 Dynamixels' voltage and temperature: ~0.75 ms at 1 Mbps, more than a 500 Hz cycle's
+    slack); split into as many chunks as ``every`` cycles have room for, each servo's slow
+    registers are still read once every ``every`` cycles and no cycle carries more than a chunk.
+    """
+    if not groups or not ids:
+        return []
+    chunks = max(1, min(len(ids), every // len(groups)))
+    size = -(-len(ids) // chunks)
+    parts = [frozenset(ids[j : j + size]) for j in range(0, len(ids), size)]
+    return [(names, part) for names in groups for part in parts]
 
 
 def _slow_groups(puppet: Puppet, link: Link) -> list[tuple[str, ...]]:
