@@ -44,6 +44,61 @@ Live = tuple[Callable[[], int], bool]
 """How a present-state register is computed from the physics, and whether to clamp the value."""
 
 
+class Derived:
+    """What the firmware derives from its control table (units, limits, flags), worked out once
+    and kept until the next register write (:meth:`SimServo._derive`). Present-state registers
+    never feed it, so publishing them keeps it valid."""
+
+    __slots__ = (
+        "baudrate",
+        "direction",
+        "drive_mode",
+        "homing",
+        "id",
+        "mode",
+        "overload_time",
+        "profile_acceleration",
+        "profile_amax",
+        "profile_velocity",
+        "profile_vmax",
+        "return_delay",
+        "shutdown",
+        "status_return_level",
+        "temperature_limit",
+        "torque",
+        "velocity_limit",
+        "velocity_mode",
+        "voltage_max",
+        "voltage_min",
+    )
+
+    id: int
+    baudrate: float
+    return_delay: float
+    status_return_level: int
+    torque: bool
+    velocity_mode: bool
+    voltage_min: float
+    voltage_max: float
+    temperature_limit: int
+    shutdown: int
+    """The error bits that drop torque (Shutdown, Unloading Condition)."""
+    overload_time: float
+    # Dynamixel X only
+    direction: int
+    mode: int
+    homing: int
+    """The Homing Offset the firmware applies (0 when it ignores an invalid one)."""
+    drive_mode: int
+    profile_velocity: int
+    profile_acceleration: int
+    velocity_limit: float
+    """Velocity Limit in ticks/s."""
+    profile_vmax: float
+    profile_amax: float
+    """Velocity-based profile bounds in ticks/s and ticks/s² (Profile Velocity/Acceleration)."""
+
+
 class Refusal(enum.Enum):
     """Why a servo refused an access; each protocol maps it to its own error code."""
 
@@ -56,10 +111,28 @@ class Refusal(enum.Enum):
 
 @dataclass(frozen=True)
 class Layout:
-    """Which register each byte of the control table belongs to."""
+    """Which register each byte of the control table belongs to, and how each register's value
+    is encoded (the fast codecs: ``int.to_bytes``/``from_bytes`` where the field allows)."""
 
     size: int
     reg_at: tuple[Register | None, ...]
+    codecs: Mapping[str, Codec]
+    whole: Mapping[tuple[int, int], Register]
+    """``(address, size)`` of each register: a write of exactly one whole register."""
+
+
+@dataclass(frozen=True)
+class Codec:
+    """A register's place and encoding: ``signed`` is None when ``int.to_bytes`` cannot encode
+    it (sign-magnitude, or big-endian words), so :meth:`Register.to_raw` and ``pack_raw`` do."""
+
+    reg: Register
+    start: int
+    stop: int
+    signed: bool | None
+    lo: int
+    hi: int
+    """The range :meth:`SimServo._set_if` clamps to (what the field can carry)."""
 
 
 _LAYOUTS: dict[str, Layout] = {}
@@ -72,10 +145,19 @@ def layout(model: ServoModel) -> Layout:
         return cached
     size = max(r.address + r.size for r in model.registers.values())
     reg_at: list[Register | None] = [None] * size
+    codecs: dict[str, Codec] = {}
     for reg in model.registers.values():
         for a in range(reg.address, reg.address + reg.size):
             reg_at[a] = reg
-    made = _LAYOUTS[model.name] = Layout(size, tuple(reg_at))
+        lo = -(1 << (8 * reg.size - 1)) if reg.sign != "unsigned" else 0
+        hi = (1 << (8 * reg.size - (1 if reg.sign != "unsigned" else 0))) - 1
+        if reg.sign == "sign_magnitude" and reg.sign_bit is not None:
+            lo, hi = -((1 << reg.sign_bit) - 1), (1 << reg.sign_bit) - 1
+        plain = reg.sign != "sign_magnitude" and (model.byteorder == "little" or reg.size == 1)
+        signed = (reg.sign == "twos") if plain and reg.size in (1, 2, 4) else None
+        codecs[reg.name] = Codec(reg, reg.address, reg.address + reg.size, signed, lo, hi)
+    whole = {(r.address, r.size): r for r in model.registers.values()}
+    made = _LAYOUTS[model.name] = Layout(size, tuple(reg_at), codecs, whole)
     return made
 
 
@@ -109,6 +191,10 @@ class SimServo:
         self._voltage_names = (self._role("min_voltage_limit"), self._role("max_voltage_limit"))
         self._temperature_name = self._role("temperature_limit")
         self._top_speed_at = (math.nan, 0.0)  # (supply voltage, top speed) last computed
+        self._codecs = self._layout.codecs
+        self._size = self._layout.size
+        self._derived: Derived | None = None  # None: a register changed since it was derived
+        self._derived_from: frozenset[str] = frozenset()  # the registers it was derived from
         self.mem = bytearray(self._layout.size)
         """The control table's bytes as the host reads them; change it only through the API."""
         self._values: dict[str, int] = {}
@@ -145,7 +231,7 @@ class SimServo:
     # -- identity and plain register access --------------------------------------------------
     @property
     def id(self) -> int:
-        return self.get("id")
+        return (self._derived or self._derive()).id
 
     def __repr__(self) -> str:
         return f"<{type(self).__name__} {self.model.name} id={self.id}>"
@@ -171,21 +257,33 @@ class SimServo:
 
     def _store(self, reg: Register, value: int) -> None:
         """Encode ``value`` into memory. ``mem`` is only ever changed here (or cleared with the
-        decoded-value cache), so :meth:`get` can answer from the cache."""
-        raw = reg.to_raw(int(value))
-        self.mem[reg.address : reg.address + reg.size] = pack_raw(raw, reg.size, self.model.byteorder)
-        self._values[reg.name] = int(value)
+        decoded-value cache and the derived values), so :meth:`get` can answer from the cache."""
+        self._put(self._codecs[reg.name], value)
+        if reg.name in self._derived_from:
+            self._derived = None
+
+    def _put(self, codec: Codec, value: int) -> None:
+        """:meth:`_store` for present-state registers, which the derived values never read."""
+        value = int(value)
+        signed = codec.signed
+        if signed is None:
+            reg = codec.reg
+            data = pack_raw(reg.to_raw(value), reg.size, self.model.byteorder)
+        else:
+            try:
+                data = value.to_bytes(codec.stop - codec.start, "little", signed=signed)
+            except OverflowError:
+                codec.reg.to_raw(value)  # raises the ValueError that names the register
+                raise
+        self.mem[codec.start : codec.stop] = data
+        self._values[codec.reg.name] = value
 
     def _set_if(self, name: str, value: int) -> None:
         if self._values.get(name) == value:
             return
-        if name in self.model.registers:
-            reg = self.model.registers[name]
-            lo = -(1 << (8 * reg.size - 1)) if reg.sign != "unsigned" else 0
-            hi = (1 << (8 * reg.size - (1 if reg.sign != "unsigned" else 0))) - 1
-            if reg.sign == "sign_magnitude" and reg.sign_bit is not None:
-                lo, hi = -((1 << reg.sign_bit) - 1), (1 << reg.sign_bit) - 1
-            self._store(reg, max(lo, min(hi, int(value))))
+        codec = self._codecs.get(name)
+        if codec is not None:
+            self._store(codec.reg, max(codec.lo, min(codec.hi, int(value))))
 
     def _get_if(self, name: str, default: int = 0) -> int:
         return self.get(name) if name in self.model.registers else default
@@ -199,6 +297,7 @@ class SimServo:
     def _factory_defaults(self) -> None:
         self.mem[:] = bytes(len(self.mem))
         self._values.clear()
+        self._derived = None
         for reg in self.model.registers.values():
             default = reg.default
             if default is None and reg.name.startswith("indirect_address_"):
@@ -213,23 +312,60 @@ class SimServo:
     # -- units --------------------------------------------------------------------------------
     @property
     def baudrate(self) -> float:
-        value = self.get(self._baud_name)
-        if self.model.protocol == "dxl1":
-            return ax_baud_bps(value)
-        return float(self.model.baud_rates.get(value, 0))
+        return (self._derived or self._derive()).baudrate
 
     @property
     def return_delay(self) -> float:
-        reg = self._delay_reg
-        return self.get(reg.name) * (reg.scale or 2e-6)
+        return (self._derived or self._derive()).return_delay
 
     @property
     def status_return_level(self) -> int:
-        return self.get(self._level_name)
+        return (self._derived or self._derive()).status_return_level
 
     @property
     def torque_on(self) -> bool:
-        return self.get(self._torque_name) != 0
+        return (self._derived or self._derive()).torque
+
+    def _derive(self) -> Derived:
+        """Work out :class:`Derived` from the registers as they are now.
+
+        Every register read on the way (through :meth:`get`, here and in the family hooks) is
+        noted in ``_derived_from``; a write to any of them drops the derived values
+        (:meth:`_store`), a write to any other register keeps them."""
+        d = Derived()
+        read: set[str] = set()
+        plain_get = self.get
+
+        def get(name: str) -> int:
+            read.add(name)
+            return plain_get(name)
+
+        self.get = get  # type: ignore[method-assign]  # the family hooks read through it too
+        try:
+            self._derive_into(d, get)
+        finally:
+            del self.get
+        self._derived_from = frozenset(read)
+        self._derived = d
+        return d
+
+    def _derive_into(self, d: Derived, get: Callable[[str], int]) -> None:
+        d.id = get("id")
+        value = get(self._baud_name)
+        if self.model.protocol == "dxl1":
+            d.baudrate = ax_baud_bps(value)
+        else:
+            d.baudrate = float(self.model.baud_rates.get(value, 0))
+        reg = self._delay_reg
+        d.return_delay = get(reg.name) * (reg.scale or 2e-6)
+        d.status_return_level = get(self._level_name)
+        d.torque = get(self._torque_name) != 0
+        d.velocity_mode = self._velocity_mode()
+        lo, hi = self._voltage_names
+        d.voltage_min, d.voltage_max = get(lo) * 0.1, get(hi) * 0.1
+        d.temperature_limit = get(self._temperature_name)
+        d.shutdown, d.overload_time = self._protection()
+        self._derive_family(d)
 
     @property
     def top_speed(self) -> float:
@@ -273,6 +409,7 @@ class SimServo:
             if reg.area == "EEPROM":
                 self.mem[reg.address : reg.address + reg.size] = keep[reg.address : reg.address + reg.size]
         self._values.clear()
+        self._derived = None
         self.latched = 0
         self.live = 0
         self._overload_for = 0.0
@@ -325,6 +462,13 @@ class SimServo:
 
     def read(self, address: int, length: int, t: float) -> bytes | Refusal:
         self.advance(t)
+        lo, hi = self._indirect_span
+        end = address + length
+        if length > 0 and address >= 0 and end <= self._size and (address >= hi or end <= lo):
+            # plain memory, the usual read (what _targets gives as a range)
+            if len(self._fresh) != len(self._live):
+                self.refresh(address, length)
+            return bytes(self.mem[address:end])
         targets = self._targets(address, length)
         if targets is None or length == 0:
             self.refresh()
@@ -338,18 +482,25 @@ class SimServo:
 
     def check_write(self, address: int, data: bytes) -> Refusal | dict[str, int]:
         """Validate a write without applying it: the new values by register name, or a refusal."""
+        n = len(data)
+        reg = self._layout.whole.get((address, n))
+        lo, hi = self._indirect_span
+        if reg is not None and (address >= hi or address + n <= lo):
+            # exactly one whole register in plain memory, the usual write: no staging needed
+            if not reg.writable:
+                return Refusal.ACCESS
+            signed = self._codecs[reg.name].signed
+            if signed is None:
+                value = reg.from_raw(unpack_raw(bytes(data), self.model.byteorder))
+            else:
+                value = int.from_bytes(data, "little", signed=signed)
+            one = {reg.name: value}
+            refusal = self._validate(reg, value, one)
+            return one if refusal is None else refusal
         targets = self._targets(address, len(data))
         if targets is None or not data:
             return Refusal.ACCESS
         reg_at = self._layout.reg_at
-        reg = reg_at[address]
-        if isinstance(targets, range) and reg is not None and (reg.address, reg.size) == (address, len(data)):
-            # exactly one whole register, the usual write: no staging needed
-            if not reg.writable:
-                return Refusal.ACCESS
-            one = {reg.name: reg.from_raw(unpack_raw(bytes(data), self.model.byteorder))}
-            refusal = self._validate(reg, one[reg.name], one)
-            return one if refusal is None else refusal
         staged = dict(zip(targets, data, strict=True))
         regs: dict[str, Register] = {}
         for a in targets:
@@ -383,6 +534,17 @@ class SimServo:
         """Store already validated values (by register name) and run the firmware's reactions,
         in address order."""
         registers = self.model.registers
+        if len(values) == 1:  # the usual write: one register
+            ((name, new),) = values.items()
+            reg = registers[name]
+            old = self.get(name)
+            self._store(reg, new)
+            if reg.area == "EEPROM" and self._persist_eeprom():
+                span = slice(reg.address, reg.address + reg.size)
+                self.image[span] = self.mem[span]
+            self._on_write(name, old, new)
+            self._fresh.clear()
+            return
         changes = []
         for name in sorted(values, key=lambda n: registers[n].address) if len(values) > 1 else values:
             reg = registers[name]
@@ -427,7 +589,11 @@ class SimServo:
         Steps are :data:`motion.STEP` while something moves and :data:`REST_STEP` at rest. A
         shaft that follows its planned position profile needs no short steps: the profile gives
         its state at any time, so it goes in steps of up to :data:`REST_STEP` too (heat and the
-        monitors then use the state at the end of the step).
+        monitors then use the state at the end of the step). Each step is, in order: the
+        physics (the trajectory point, the shaft, the motor output), heat and overload timing,
+        the error checks and a protective shutdown. A step that leaves everything as it was (a
+        booted servo at rest, torque off or holding its goal exactly, at the ambient
+        temperature) ends the loop: the steps after it would change nothing either.
         """
         if t <= self.t:
             return
@@ -435,17 +601,104 @@ class SimServo:
             self.t = t
             return
         remaining = t - self.t
-        velocity_mode, top = self._velocity_mode(), self.top_speed  # registers and supply: fixed until t
+        d = self._derived or self._derive()
+        velocity_mode = d.velocity_mode  # registers and supply: fixed until t
+        voltage, top = self._top_speed_at
+        if voltage != self.supply_voltage:
+            top = self.top_speed
+        top_floor = max(top, 1e-9)
+        voltage_bit, heat_bit, overload_bit = self._ERROR_BITS
+        f = self.follower
+        # the state the steps update, in locals (written back at the end)
+        now, actual, velocity, output = self.t, self.actual, self.shaft_velocity, self.output
+        temperature, overload_for, live = self.temperature, self._overload_for, self.live
+        held, ready_at, ambient, supply = self.held, self.ready_at, self.ambient, self.supply_voltage
         while remaining > 1e-12:
-            torque = self.torque_on  # a protective shutdown may drop it on the way
-            short = torque and not self._settled(velocity_mode) and not self._tracking(velocity_mode, top)
-            dt = min(remaining, motion.STEP if short else REST_STEP)
-            self._physics(dt, torque, velocity_mode, top)
-            self._monitor(dt)
-            self.t += dt
+            torque = d.torque
+            booted = now >= ready_at
+            short = False
+            if torque:
+                on_profile = abs(f.pos - actual) < 1e-9
+                settled = not f.active and not velocity_mode and (held or on_profile) and velocity == 0.0
+                tracking = not velocity_mode and not held and f.peak <= top and on_profile and booted
+                short = not settled and not tracking
+            step = motion.STEP if short else REST_STEP
+            dt = step if step < remaining else remaining
+            # physics: the trajectory point, the shaft, the motor output
+            if not torque or not booted:
+                velocity = output = 0.0
+                f.reset(actual)
+            else:
+                if velocity_mode:
+                    self._track_velocity(dt)
+                else:
+                    f.step(dt)
+                if held:
+                    velocity = 0.0
+                else:
+                    gap = f.pos - actual
+                    limit = top * dt
+                    if abs(gap) > limit:
+                        move = math.copysign(limit, gap)
+                        actual += move
+                        velocity = move / dt
+                    else:
+                        actual = f.pos
+                        velocity = f.vel
+                # motion.output_fraction
+                u = (f.pos - actual) / motion.FULL_LOAD_ERROR
+                if velocity:
+                    ratio = abs(velocity) / top_floor
+                    drag = motion.FRICTION + motion.VISCOUS * (ratio if ratio < 1.0 else 1.0)
+                    u += math.copysign(drag, velocity)
+                u = u if u < 1.0 else 1.0
+                output = u if u > -1.0 else -1.0
+            # heat (motion.heat) and overload timing
+            steady = ambient + motion.THERMAL_RISE * output * output
+            temperature = steady + (temperature - steady) * math.exp(-dt / motion.THERMAL_TAU)
+            if abs(output) >= 0.99:
+                overload_for += dt
+            else:
+                overload_for = 0.0
+            # errors and protective shutdown
+            live = 0
+            if not d.voltage_min <= supply <= d.voltage_max:
+                live |= voltage_bit
+            if temperature > d.temperature_limit:
+                live |= heat_bit
+            if overload_for >= d.overload_time:
+                live |= overload_bit
+            shutdown = live & d.shutdown
+            if shutdown & ~self.latched:
+                self.actual = actual
+                self._shut_down(shutdown)
+                output = 0.0
+                d = self._derived or self._derive()
+            elif (
+                not short
+                and booted
+                and output == 0.0
+                and temperature == steady
+                and velocity == 0.0
+                and f.pos == actual
+                and f.vel == 0.0
+                and not f.active
+                and not velocity_mode
+            ):
+                break  # a fixed point: the steps left would repeat this one exactly
+            now += dt
             remaining -= dt
+        self.actual, self.shaft_velocity, self.output = actual, velocity, output
+        self.temperature, self._overload_for, self.live = temperature, overload_for, live
         self.t = t
-        self._touch()
+        self._fresh.clear()
+
+    def _shut_down(self, bits: int) -> None:
+        """Error ``bits`` listed in Shutdown / Unloading Condition latch and drop torque."""
+        self.latched |= bits
+        self._set("torque_enable", 0)
+        self.follower.reset(self.actual)
+        self.output = 0.0
 
     def refresh(self, address: int = 0, length: int | None = None) -> None:
         """Bring the present-state registers (position, load, ...) up to date with the physics:
@@ -472,60 +725,19 @@ class SimServo:
     def _publish(self, names: Iterable[str] | None = None) -> None:
         """Write live registers (default: all not yet fresh) from the physics."""
         fresh = self._fresh
-        for name in self._live if names is None else names:
+        live = self._live
+        values = self._values
+        codecs = self._codecs
+        for name in live if names is None else names:
             if name not in fresh:
-                compute, clamp = self._live[name]
+                compute, clamp = live[name]
                 fresh.add(name)
-                if clamp:
-                    self._set_if(name, compute())
-                else:
-                    self._set(name, compute())
-
-    def _settled(self, velocity_mode: bool) -> bool:
-        f = self.follower
-        return (
-            not f.active
-            and not velocity_mode
-            and (self.held or abs(f.pos - self.actual) < 1e-9)
-            and self.shaft_velocity == 0.0
-        )
-
-    def _tracking(self, velocity_mode: bool, top: float) -> bool:
-        """The shaft is on its position profile and will stay on it (nothing holds it, the
-        profile never asks for more than the top speed, the firmware is not booting)."""
-        f = self.follower
-        return (
-            not velocity_mode
-            and not self.held
-            and f.peak <= top
-            and abs(f.pos - self.actual) < 1e-9
-            and self.t >= self.ready_at
-        )
-
-    def _physics(self, dt: float, torque: bool, velocity_mode: bool, top: float) -> None:
-        f = self.follower
-        if not torque or self.booting:
-            self.shaft_velocity = 0.0
-            self.output = 0.0
-            f.reset(self.actual)
-            return
-        if velocity_mode:
-            self._track_velocity(dt)
-        else:
-            f.step(dt)
-        if self.held:
-            self.shaft_velocity = 0.0
-        else:
-            gap = f.pos - self.actual
-            limit = top * dt
-            if abs(gap) > limit:
-                step = math.copysign(limit, gap)
-                self.actual += step
-                self.shaft_velocity = step / dt
-            else:
-                self.actual = f.pos
-                self.shaft_velocity = f.vel
-        self.output = motion.output_fraction(f.pos - self.actual, self.shaft_velocity, top)
+                value = compute()
+                if values.get(name) != value:
+                    codec = codecs[name]
+                    if clamp:
+                        value = max(codec.lo, min(codec.hi, int(value)))
+                    self._put(codec, value)
 
     def _track_velocity(self, dt: float) -> None:
         goal = max(-self.top_speed, min(self.top_speed, self._goal_velocity_ticks()))
@@ -535,16 +747,17 @@ class SimServo:
         """Acceleration (ticks/s²) of velocity-mode ramps."""
         return self.top_acceleration
 
-    def _monitor(self, dt: float) -> None:
-        """Heat, overload timing, voltage and temperature checks; protective shutdown."""
-        self.temperature = motion.heat(self.temperature, self.ambient, self.output, dt)
-        if abs(self.output) >= 0.99:
-            self._overload_for += dt
-        else:
-            self._overload_for = 0.0
-        self._update_errors()
-
     # -- family hooks ---------------------------------------------------------------------------
+    _ERROR_BITS = (0, 0, 0)
+    """The family's error bits for (input voltage, overheat, overload), as the monitors set them."""
+
+    def _protection(self) -> tuple[int, float]:
+        """(the error bits that drop torque, seconds of saturated output before an overload)."""
+        return 0, math.inf
+
+    def _derive_family(self, d: Derived) -> None:
+        """Add the family's own derived values to ``d``."""
+
     def _indirect_map(self) -> dict[int, int]:
         return {}
 
@@ -574,9 +787,6 @@ class SimServo:
     def _goal_velocity_ticks(self) -> float:
         return 0.0
 
-    def _update_errors(self) -> None:
-        pass
-
     def _live_registers(self) -> dict[str, Live]:
         """The present-state registers of this family and how each is computed from the physics
         (``clamp``: fit the value into the field instead of failing)."""
@@ -587,13 +797,6 @@ class SimServo:
         return 0
 
     # -- shared helpers for the families --------------------------------------------------------
-    def _voltage_bad(self) -> bool:
-        lo, hi = self._voltage_names
-        return not self.get(lo) * 0.1 <= self.supply_voltage <= self.get(hi) * 0.1
-
-    def _too_hot(self) -> bool:
-        return self.temperature > self.get(self._temperature_name)
-
     def _measured_voltage(self) -> float:
         return max(0.0, self.supply_voltage - 0.3 * abs(self.output))
 
@@ -647,20 +850,31 @@ class XServo(SimServo):
 
     @property
     def direction(self) -> int:
-        return -1 if self.get("drive_mode") & 0x01 else 1
+        return (self._derived or self._derive()).direction
 
     @property
     def mode(self) -> int:
-        return self.get("operating_mode")
+        return (self._derived or self._derive()).mode
 
     def _homing_offset(self) -> int:
-        offset = self.get("homing_offset")
-        if self.mode in POSITION_MODES and abs(offset) > 1024:
-            return 0  # the e-manual: invalid offsets are ignored in single-turn position mode
-        return offset
+        return (self._derived or self._derive()).homing
 
-    def _present_raw(self) -> float:
-        return self.direction * self.actual + self._turns
+    def _derive_family(self, d: Derived) -> None:
+        get = self.get
+        d.drive_mode = get("drive_mode")
+        d.direction = -1 if d.drive_mode & 0x01 else 1
+        d.mode = get("operating_mode")
+        offset = get("homing_offset")
+        # the e-manual: invalid offsets are ignored in single-turn position mode
+        d.homing = 0 if d.mode in POSITION_MODES and abs(offset) > 1024 else offset
+        pv, pa = get("profile_velocity"), get("profile_acceleration")
+        d.profile_velocity, d.profile_acceleration = pv, pa
+        vel_unit = self.model.register("profile_velocity").scale or 0.0
+        acc_unit = self.model.register("profile_acceleration").scale or 0.0
+        ticks = 1.0 / self.model.position_scale
+        d.velocity_limit = get("velocity_limit") * vel_unit * ticks
+        d.profile_vmax = pv * vel_unit * ticks
+        d.profile_amax = pa * acc_unit * ticks if pa else math.inf
 
     def _reset_turns(self) -> None:
         res = self.model.ticks_per_turn
@@ -668,7 +882,8 @@ class XServo(SimServo):
         self._turns -= math.floor(raw / res) * res
 
     def _actual_for(self, present: float) -> float:
-        return (present - self._homing_offset() - self._turns) * self.direction
+        d = self._derived or self._derive()
+        return (present - d.homing - self._turns) * d.direction
 
     # writes ----------------------------------------------------------------------------------
     def _validate(self, reg: Register, value: int, values: Mapping[str, int]) -> Refusal | None:
@@ -682,9 +897,8 @@ class XServo(SimServo):
             if not 64 <= value < self._layout.size:
                 return Refusal.RANGE
             return None
-        refusal = super()._validate(reg, value, values)
-        if refusal is not None:
-            return refusal
+        if (reg.min is not None and value < reg.min) or (reg.max is not None and value > reg.max):
+            return Refusal.RANGE
         if reg.name == "operating_mode":
             from smhw.servos.dynamixel_x import OPERATING_MODES
 
@@ -735,16 +949,14 @@ class XServo(SimServo):
     def _plan(self, goal: int) -> None:
         """A new profile from the present trajectory point to ``goal`` (a Goal Position write)."""
         f = self.follower
-        target = self._actual_for(goal)
-        pv, pa = self.get("profile_velocity"), self.get("profile_acceleration")
-        vel_unit = self.model.register("profile_velocity").scale or 0.0
-        acc_unit = self.model.register("profile_acceleration").scale or 0.0
-        ticks = 1.0 / self.model.position_scale
+        d = self._derived or self._derive()
+        target = (goal - d.homing - self._turns) * d.direction
+        pv, pa = d.profile_velocity, d.profile_acceleration
         top = self.top_speed
-        limit = self.get("velocity_limit") * vel_unit * ticks
+        limit = d.velocity_limit
         if limit > 0:
             top = min(top, limit)
-        if self.get("drive_mode") & 0x04:  # time-based profile: pv = total ms, pa = accel ms
+        if d.drive_mode & 0x04:  # time-based profile: pv = total ms, pa = accel ms
             distance = abs(target - f.pos)
             total, accel = pv / 1000.0, min(pa, pv // 2) / 1000.0
             if total > 0 and distance > 0:
@@ -753,8 +965,8 @@ class XServo(SimServo):
             else:
                 vmax, amax = top, math.inf
         else:
-            vmax = pv * vel_unit * ticks if pv else top
-            amax = pa * acc_unit * ticks if pa else math.inf
+            vmax = d.profile_vmax if pv else top
+            amax = d.profile_amax
         f.plan(target, min(vmax, top), min(amax, self.top_acceleration))
 
     def _velocity_mode(self) -> bool:
@@ -780,21 +992,10 @@ class XServo(SimServo):
         return self.direction * frac * self.top_speed
 
     # status ----------------------------------------------------------------------------------
-    def _update_errors(self) -> None:
-        live = 0
-        if self._voltage_bad():
-            live |= X_VOLTAGE
-        if self._too_hot():
-            live |= X_OVERHEAT
-        if self._overload_for >= OVERLOAD_TIME:
-            live |= X_OVERLOAD
-        self.live = live
-        shutdown = live & self.get("shutdown")
-        if shutdown & ~self.latched:
-            self.latched |= shutdown
-            self._set("torque_enable", 0)
-            self.follower.reset(self.actual)
-            self.output = 0.0
+    _ERROR_BITS = (X_VOLTAGE, X_OVERHEAT, X_OVERLOAD)
+
+    def _protection(self) -> tuple[int, float]:
+        return self.get("shutdown"), OVERLOAD_TIME
 
     def status_error(self) -> int:
         return 0x80 if (self.latched | self.live) else 0
@@ -807,6 +1008,10 @@ class XServo(SimServo):
 
     def _live_registers(self) -> dict[str, Live]:
         ticks_to = 1.0 / (self.model.register("present_velocity").scale or 1.0) * self.model.position_scale
+
+        def present_position() -> int:
+            d = self._derived or self._derive()
+            return round(d.direction * self.actual + self._turns + d.homing)
 
         def moving() -> int:
             velocity_units = abs(self.shaft_velocity) * ticks_to
@@ -824,7 +1029,7 @@ class XServo(SimServo):
             return status
 
         live: dict[str, Live] = {
-            "present_position": (lambda: round(self._present_raw() + self._homing_offset()), False),
+            "present_position": (present_position, False),
             "present_velocity": (lambda: round(self.direction * self.shaft_velocity * ticks_to), True),
             "position_trajectory": (
                 lambda: round(self.direction * self.follower.pos + self._turns + self._homing_offset()),
@@ -912,21 +1117,10 @@ class AXServo(SimServo):
         vmax = speed * unit / self.model.position_scale if speed else self.top_speed
         f.plan(float(goal), min(vmax, self.top_speed), self.top_acceleration)
 
-    def _update_errors(self) -> None:
-        live = 0
-        if self._voltage_bad():
-            live |= AX_VOLTAGE
-        if self._too_hot():
-            live |= AX_OVERHEAT
-        if self._overload_for >= OVERLOAD_TIME:
-            live |= AX_OVERLOAD
-        self.live = live
-        shutdown = live & self.get("shutdown")
-        if shutdown & ~self.latched:
-            self.latched |= shutdown
-            self._set("torque_enable", 0)
-            self.follower.reset(self.actual)
-            self.output = 0.0
+    _ERROR_BITS = (AX_VOLTAGE, AX_OVERHEAT, AX_OVERLOAD)
+
+    def _protection(self) -> tuple[int, float]:
+        return self.get("shutdown"), OVERLOAD_TIME
 
     def status_error(self) -> int:
         return (self.live | self.latched) & 0x7F
@@ -1027,22 +1221,10 @@ class FeetechServo(SimServo):
         amax = min(acc * acc_unit, self.top_acceleration) if acc and acc_unit else self.top_acceleration
         f.plan(self.actual + delta, vmax, amax)
 
-    def _update_errors(self) -> None:
-        live = 0
-        if self._voltage_bad():
-            live |= FT_VOLTAGE
-        if self._too_hot():
-            live |= FT_OVERHEAT
-        limit_time = self._get_if("protection_time", 200) * 0.01
-        if self._overload_for >= limit_time:
-            live |= FT_OVERLOAD
-        self.live = live
-        unload = live & self.get("unloading_condition")
-        if unload & ~self.latched:
-            self.latched |= unload
-            self._set("torque_enable", 0)
-            self.follower.reset(self.actual)
-            self.output = 0.0
+    _ERROR_BITS = (FT_VOLTAGE, FT_OVERHEAT, FT_OVERLOAD)
+
+    def _protection(self) -> tuple[int, float]:
+        return self.get("unloading_condition"), self._get_if("protection_time", 200) * 0.01
 
     def status_error(self) -> int:
         return (self.live | self.latched) & 0x7F

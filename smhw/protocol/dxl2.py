@@ -18,6 +18,7 @@ Halves:
 
 from __future__ import annotations
 
+import struct
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from enum import IntEnum
@@ -85,16 +86,43 @@ def _crc_table() -> tuple[int, ...]:
 
 
 _CRC_TABLE = _crc_table()
+_CRC_WORDS: list[int] = []
+"""The CRC register after two bytes ``w >> 8, w & 0xFF`` from register 0, for every 16-bit
+``w``: the CRC is linear, so two bytes from register ``crc`` give ``_CRC_WORDS[crc ^ w]``, which
+halves the Python loop. Built on first use (65536 entries, a few ms)."""
+_WORD_STRUCTS: dict[int, struct.Struct] = {}
+
+
+def _crc_words() -> list[int]:
+    if not _CRC_WORDS:
+        t = _CRC_TABLE
+        _CRC_WORDS[:] = [((t[h] & 0xFF) << 8) ^ t[(t[h] >> 8) ^ lo] for h in range(256) for lo in range(256)]
+    return _CRC_WORDS
 
 
 def crc16(data: bytes | bytearray | Sequence[int], crc: int = 0) -> int:
     """CRC-16/UMTS (poly 0x8005, MSB first, init 0): the Protocol 2.0 packet CRC.
 
-    ``crc`` continues a running CRC, as the segments of a fast reply do.
+    ``crc`` continues a running CRC, as the segments of a fast reply do. Bytes objects go two
+    bytes per step through :data:`_CRC_WORDS`; any other sequence of ints byte by byte.
     """
     table = _CRC_TABLE
-    for b in data:
-        crc = ((crc << 8) ^ table[((crc >> 8) ^ b) & 0xFF]) & 0xFFFF
+    n = len(data)
+    if n < 4 or not isinstance(data, (bytes, bytearray)):
+        for b in data:
+            crc = ((crc << 8) ^ table[((crc >> 8) ^ b) & 0xFF]) & 0xFFFF
+        return crc
+    crc &= 0xFFFF
+    if n & 1:
+        crc = ((crc << 8) ^ table[(crc >> 8) ^ data[0]]) & 0xFFFF
+        data = data[1:]
+        n -= 1
+    words = _WORD_STRUCTS.get(n)
+    if words is None:
+        words = _WORD_STRUCTS[n] = struct.Struct(f">{n >> 1}H")
+    pairs = _CRC_WORDS or _crc_words()
+    for w in words.unpack(data):
+        crc = pairs[crc ^ w]
     return crc
 
 
