@@ -25,6 +25,21 @@ own crossover. The first crossover of a track (from the start pose) comes at lea
 the start time, so the chain starts exactly at rest. At most ``WINDOW`` (4) steps are followed at
 once (the paper blends the previous, current and next targets); when targets come so densely that
 more are under way, the oldest counts as done.
+
+Spline weights (``blend = "spline"``). With logistic crossovers, targets at equal time steps leave
+the virtual target dwelling near each one (its speed ripples at the target rate), which a cyclic
+figure shows as a speed ripple the power law does not have. A spline target's weight is instead a
+cubic B-spline in time of the same standard deviation sigma = sqrt(tau / 2) (knot spacing
+h = sqrt(3) sigma); the step into it is the quadratic B-spline's distribution function, a C2 step
+from m - 1.5 h to m + 1.5 h. Evenly spaced at h, such weights sum to one at every instant (at a
+target's time only it and its two neighbours weigh: eq. 2.2's previous, current and next), and
+the virtual target moves through the figure without stopping; narrower ones still overlap far
+more smoothly than logistics. The step is exactly 0 before m - 1.5 h, so the start and hold rules
+use 1.5 h where logistics use four widths.
+
+Accuracy. A position target with ``accuracy`` W carries its own gain at the target
+(:func:`homing_gain`), blended between rows like the amplitude; every other row carries the
+loop's ``gain_high``, so targets without accuracy run exactly as before.
 """
 
 from __future__ import annotations
@@ -38,12 +53,15 @@ from numpy.typing import NDArray
 from smhw.model.chains import Body
 from smhw.model.layout import (
     ANGLES,
+    KERNELS,
     ORIENTATION,
     POSITION,
     ROW_D,
+    ROW_G_HI,
     ROW_HOLD,
     ROW_ID,
     ROW_K,
+    ROW_KERNEL,
     ROW_MID,
     ROW_T,
     ROW_TAU,
@@ -51,6 +69,7 @@ from smhw.model.layout import (
     ROW_WIDTH,
     row_width,
 )
+from smhw.model.params import LoopParams
 from smhw.model.rotations import matrix_quat
 from smhw.model.targets import Target
 from smhw.model.timing import movement_time
@@ -58,6 +77,25 @@ from smhw.model.timing import movement_time
 F64 = NDArray[np.float64]
 HISTORY = 1000
 """How many targets behind the oldest one still in use stay known by id (for ``reached``)."""
+
+
+SPLINE_LEAD = 1.5
+"""A spline crossover of knot spacing h runs from h * SPLINE_LEAD before its centre to as long after."""
+
+
+def homing_gain(p: LoopParams, accuracy: float, amplitude: float) -> float:
+    """Gain at a position target asked with ``accuracy`` W (m) after a move of ``amplitude`` D (m).
+
+    The loop switches from transport to homing around the normalised error eps_c (the sigmoid's
+    knee). A target zone that reaches out that far (W / 2 >= eps_c D) needs no care: gain_high. A
+    tighter one lowers the gain at the target toward gain_low as ``(W / (2 eps_c D))^p``
+    (p = ``accuracy_exponent``), so the final approach lengthens with log(D / W), as Fitts' law says
+    it does in people. Depends on W / D only, so equal relative accuracies keep equal durations.
+    """
+    ratio = accuracy / (2.0 * p.gain_knee * max(amplitude, p.min_distance))
+    if ratio >= 1.0 or p.accuracy_exponent == 0.0:
+        return p.gain_high  # exactly the loop's own approach
+    return p.gain_low + (p.gain_high - p.gain_low) * ratio**p.accuracy_exponent
 
 
 def quat_angle(a: F64, b: F64) -> float:
@@ -121,6 +159,7 @@ class Tracks:
                 row[ROW_ID] = -1.0
                 row[ROW_MID] = t0 - 1.0
                 row[ROW_WIDTH] = 1e-3
+                row[ROW_G_HI] = chain.loop.gain_high
                 row[ROW_VALUE : ROW_VALUE + len(values[kind])] = values[kind]
                 per_kind.append(Track([row]))
             tracks.append(per_kind)
@@ -150,13 +189,18 @@ class Tracks:
                 value[k] = angle
                 self.angle_mask[self.offsets[ci] + k] = 1.0
             parts.append((ANGLES, value, float(np.linalg.norm(value - prev))))
+        spline = target.blend == "spline"
         for kind, value, amplitude in parts:
             track = self.tracks[ci][kind]
             prev = track.last
+            g_hi = chain.loop.gain_high
+            if kind == POSITION and target.accuracy is not None:
+                g_hi = homing_gain(chain.loop, target.accuracy, amplitude)
             if not track.started:
                 # the start pose is released as smoothly as the target comes in, over the same amplitude
                 prev[ROW_TAU] = target.tau
                 prev[ROW_D] = amplitude
+                prev[ROW_G_HI] = g_hi
                 track.started = True
             track.given = target.t
             tau = 0.5 * (prev[ROW_TAU] + target.tau)
@@ -164,11 +208,15 @@ class Tracks:
             mid = 0.5 * (prev[ROW_T] + prev[ROW_HOLD] + target.t) - tau * math.log(target.K / prev[ROW_K]) / (
                 2 * gap
             )
-            width = tau / (2 * gap)
+            # logistic scale, or the B-spline's knot spacing h = sqrt(3) sigma (sigma = sqrt(tau / 2))
+            width = math.sqrt(1.5 * tau) if spline else tau / (2 * gap)
+            # how long before its centre the crossover starts: exactly for a spline, to e^-4 for a logistic
+            lead = SPLINE_LEAD * width if spline else 4.0 * width
             if prev[ROW_ID] < 0:  # from the start pose: the crossover must not be under way at the start
-                mid = max(mid, prev[ROW_T] + 4.0 * width)
-            if prev[ROW_HOLD] > 0.0:  # rest there: arrive, hold, and only then (4 widths on) set off
-                mid = max(mid, prev[ROW_MID] + movement_time(chain.loop) + prev[ROW_HOLD] + 4.0 * width)
+                mid = max(mid, prev[ROW_T] + lead)
+            if prev[ROW_HOLD] > 0.0:  # rest there: arrive, hold, and only then (a lead on) set off
+                arrive = movement_time(chain.loop, gain_high=float(prev[ROW_G_HI]))
+                mid = max(mid, prev[ROW_MID] + arrive + prev[ROW_HOLD] + lead)
             row = np.zeros(self.width)
             row[ROW_T] = target.t
             row[ROW_TAU] = target.tau
@@ -178,6 +226,8 @@ class Tracks:
             row[ROW_ID] = ident
             row[ROW_MID] = max(mid, prev[ROW_MID])
             row[ROW_WIDTH] = width
+            row[ROW_KERNEL] = KERNELS["spline" if spline else "gaussian"]
+            row[ROW_G_HI] = g_hi
             row[ROW_VALUE : ROW_VALUE + len(value)] = value
             track.rows.append(row)
             values[kind] = value

@@ -37,6 +37,7 @@ from smhw.model.layout import (
     CS_STEPS,
     CSF_COUNT,
     CSF_T0,
+    KINDS,
     ORIENTATION,
     POSITION,
     pack_body,
@@ -337,6 +338,22 @@ class Controller:
         rot = self._ya[end, :9].reshape(3, 3).copy()
         return rot @ self.body.chains[ci].end_offset + self._ya[end, 9:], rot
 
+    def virtual_target(self, chain: str, t: float, kind: str = "position") -> F64:
+        """The blended target of eq. 2.2 the chain pursues at time ``t`` (s, from its current step
+        on): a position (m), a quaternion (w, x, y, z), or the joint vector of its angle track."""
+        ci = self.body.index(self._chain(chain).name)
+        try:
+            k = KINDS.index(kind)
+        except ValueError:
+            raise ModelError(f"unknown target kind {kind!r}; use one of {', '.join(KINDS)}") from None
+        if self.tracks.dirty:
+            self._repack()
+        width = (3, 4, self.body.chains[ci].dof)[k]
+        out = np.zeros(max(width, 4))
+        start, count = (int(v) for v in self._seg[ci, k])
+        kernel.blend(self._tgt, start, count, 0, float(t), width, out, k == ORIENTATION)
+        return out[:width].copy()
+
     def chain_time(self, chain: str) -> float:
         """Time of the chain's last step."""
         ci = self.body.index(self._chain(chain).name)
@@ -365,14 +382,17 @@ class Controller:
         return pos, ori, ang
 
     def reached(self, target_id: int) -> bool:
-        """True if the filtered output is within the chain's tolerances of that target."""
-        ci = self.tracks.by_id[target_id][0] if target_id in self.tracks.by_id else None
-        if ci is None:
+        """True if the filtered output is within the chain's tolerances of that target (for a
+        position asked with an accuracy W: within W / 2)."""
+        entry = self.tracks.by_id.get(target_id)
+        if entry is None:
             raise ModelError(f"no target with id {target_id}")
+        ci, target = entry[0], entry[1]
         p = self.body.chains[ci].loop
+        radius = p.tolerance if target.accuracy is None else 0.5 * target.accuracy
         pos, ori, ang = self.target_errors(target_id)
         return (
-            (pos is None or pos <= p.tolerance)
+            (pos is None or pos <= radius)
             and (ori is None or ori <= p.angle_tolerance)
             and (ang is None or ang <= p.angle_tolerance)
         )

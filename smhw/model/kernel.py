@@ -8,9 +8,10 @@ One step of chain c at time t (its own dt, from its own ``rate``):
 
 1. observation q_o: the internal state q, or the measured angles if the chain observes them;
 2. FK and Jacobians at q_o (position and orientation tasks);
-3. blended targets: Gaussian weights over the previous, current and next targets (log domain, so
-   far-apart targets never underflow), normalised to a weighted mean per target kind;
-4. gain g(eps) = g_lo + (g_hi - g_lo) / (1 + exp(-(eps_c - eps) / s)), eps = |error| / amplitude;
+3. blended targets: the chain of crossovers between successive targets (logistic for Gaussian
+   weights, a C2 B-spline step for spline weights), at most WINDOW under way, per target kind;
+4. gain g(eps) = g_lo + (g_hi - g_lo) / (1 + exp(-(eps_c - eps) / s)), eps = |error| / amplitude,
+   g_hi blended like the amplitude (lowered for targets asked with an accuracy);
 5. dq = -J^T (J J^T + mu^2 I)^-1 G e  (or -J^T G e / reach^2), minus g (q_o - q_t) on angle-targeted
    joints, minus the limit barrier; q += dt dq, clamped to the limits;
 6. critically damped second-order filter of q, exactly discretised: the output y, v.
@@ -30,7 +31,6 @@ from smhw.model.layout import (
     CF_F12,
     CF_F21,
     CF_F22,
-    CF_G_HI,
     CF_G_LO,
     CF_GAIN_WIDTH,
     CF_KNEE,
@@ -64,6 +64,8 @@ from smhw.model.layout import (
     ORIENTATION,
     POSITION,
     ROW_D,
+    ROW_G_HI,
+    ROW_KERNEL,
     ROW_MID,
     ROW_VALUE,
     ROW_WIDTH,
@@ -170,8 +172,21 @@ def end_point(c, chain_i, chain_f, after, out):  # type: ignore[no-untyped-def]
 
 @_jit
 def crossover(row, t):  # type: ignore[no-untyped-def]
-    """Share of the step from the previous row to this one at time t: a logistic in t."""
+    """Share of the step from the previous row to this one at time t: a logistic in t, or the
+    quadratic B-spline's distribution function (ROW_KERNEL 1; see reference.spline_step)."""
     z = (t - row[ROW_MID]) / row[ROW_WIDTH]
+    if row[ROW_KERNEL] == 1.0:
+        if z <= -1.5:
+            return 0.0
+        if z >= 1.5:
+            return 1.0
+        if z < -0.5:
+            u = z + 1.5
+            return u * u * u / 6.0
+        if z > 0.5:
+            u = 1.5 - z
+            return 1.0 - u * u * u / 6.0
+        return 0.5 + 0.75 * z - z * z * z / 3.0
     if z > 50.0:
         z = 50.0
     elif z < -50.0:
@@ -181,7 +196,8 @@ def crossover(row, t):  # type: ignore[no-untyped-def]
 
 @_jit
 def blend(tgt, start, count, cursor, t, width, out, quaternion):  # type: ignore[no-untyped-def]
-    """The virtual target at time t: returns (cursor, dominant row, blended amplitude D), value in out.
+    """The virtual target at time t: returns (cursor, dominant row, blended amplitude D, blended gain
+    at the target), value in out.
 
     ``cursor`` is the last row whose step is complete; the value is that row's plus the steps
     under way toward the following rows (each step's share is its crossover logistic), at most
@@ -197,6 +213,7 @@ def blend(tgt, start, count, cursor, t, width, out, quaternion):  # type: ignore
     for k in range(width):
         out[k] = row[ROW_VALUE + k]
     amp = row[ROW_D]
+    g_hi = row[ROW_G_HI]
     dom = cursor
     for r in range(cursor + 1, min(count, cursor + WINDOW + 1)):
         f = crossover(tgt[start + r], t)
@@ -220,9 +237,10 @@ def blend(tgt, start, count, cursor, t, width, out, quaternion):  # type: ignore
             for k in range(width):
                 out[k] += f * (cur[ROW_VALUE + k] - prev[ROW_VALUE + k])
         amp += f * (cur[ROW_D] - prev[ROW_D])
+        g_hi += f * (cur[ROW_G_HI] - prev[ROW_G_HI])
         if f >= 0.5:
             dom = r
-    return cursor, dom, amp
+    return cursor, dom, amp, g_hi
 
 
 @_jit
@@ -326,7 +344,7 @@ def step_chain(  # type: ignore[no-untyped-def]
         g_pos = 0.0
         g_ori = 0.0
         if pos_on:
-            cur, dom, amp = blend(
+            cur, dom, amp, g_hi = blend(
                 tgt,
                 seg[c, POSITION, 0],
                 seg[c, POSITION, 1],
@@ -344,10 +362,10 @@ def step_chain(  # type: ignore[no-untyped-def]
                 e[r] = x[r] - val[r]
             err = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
             cstate_f[c, CSF_ERROR + POSITION] = err
-            g_pos = sigmoid_gain(err / amp, cf[CF_G_LO], cf[CF_G_HI], cf[CF_KNEE], cf[CF_GAIN_WIDTH])
+            g_pos = sigmoid_gain(err / amp, cf[CF_G_LO], g_hi, cf[CF_KNEE], cf[CF_GAIN_WIDTH])
             m = 3
         if ori_on:
-            cur, dom, amp = blend(
+            cur, dom, amp, g_hi = blend(
                 tgt,
                 seg[c, ORIENTATION, 0],
                 seg[c, ORIENTATION, 1],
@@ -366,7 +384,7 @@ def step_chain(  # type: ignore[no-untyped-def]
             orientation_error(after[endj], rt, e[m : m + 3])
             err = math.sqrt(e[m] * e[m] + e[m + 1] * e[m + 1] + e[m + 2] * e[m + 2])
             cstate_f[c, CSF_ERROR + ORIENTATION] = err
-            g_ori = sigmoid_gain(err / amp, cf[CF_G_LO], cf[CF_G_HI], cf[CF_KNEE], cf[CF_GAIN_WIDTH])
+            g_ori = sigmoid_gain(err / amp, cf[CF_G_LO], g_hi, cf[CF_KNEE], cf[CF_GAIN_WIDTH])
             m += 3
         # Jacobian rows: position (3), then orientation scaled by rho (3)
         for k in range(nj):
@@ -436,7 +454,7 @@ def step_chain(  # type: ignore[no-untyped-def]
                     ) * inv_r2
                 dq[k] -= acc
     if ang_on:
-        cur, dom, amp = blend(
+        cur, dom, amp, g_hi = blend(
             tgt, seg[c, ANGLES, 0], seg[c, ANGLES, 1], cstate_i[c, CS_CURSOR + ANGLES], t, nj, val, False
         )
         cstate_i[c, CS_CURSOR + ANGLES] = cur
@@ -450,7 +468,7 @@ def step_chain(  # type: ignore[no-untyped-def]
                 sq += d * d
         err = math.sqrt(sq)
         cstate_f[c, CSF_ERROR + ANGLES] = err
-        g = sigmoid_gain(err / amp, cf[CF_G_LO], cf[CF_G_HI], cf[CF_KNEE], cf[CF_GAIN_WIDTH])
+        g = sigmoid_gain(err / amp, cf[CF_G_LO], g_hi, cf[CF_KNEE], cf[CF_GAIN_WIDTH])
         for k in range(nj):
             if amask[j0 + k] > 0.0:
                 dq[k] -= g * (qo[j0 + k] - val[k])

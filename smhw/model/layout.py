@@ -56,10 +56,16 @@ CSF_T0 = 0
 CSF_ERROR = 1  # 3: last error per kind (m, rad, rad) of the observation against the blended target
 CSF_COUNT = 4
 # target rows
-ROW_T, ROW_TAU, ROW_K, ROW_HOLD, ROW_D, ROW_ID, ROW_MID, ROW_WIDTH = range(8)
-"""A row's time, tau, K, hold, amplitude, target id, and the crossover from the previous row to it:
-its time (ROW_MID) and logistic width (ROW_WIDTH); see :mod:`smhw.model.coarticulation`."""
-ROW_VALUE = 8
+ROW_T, ROW_TAU, ROW_K, ROW_HOLD, ROW_D, ROW_ID, ROW_MID, ROW_WIDTH, ROW_KERNEL, ROW_G_HI = range(10)
+"""A row's time, tau, K, hold, amplitude, target id, the crossover from the previous row to it
+(its time ROW_MID, its width ROW_WIDTH and its shape ROW_KERNEL, one of :data:`KERNELS`), and the
+gain at the target (ROW_G_HI: the loop's gain_high, lowered for a position asked with an
+accuracy); see :mod:`smhw.model.coarticulation`."""
+ROW_VALUE = 10
+KERNELS = {"gaussian": 0, "spline": 1}
+"""Shapes of a target's weight: eq. 2.2's Gaussian (a logistic crossover from the previous target,
+ROW_WIDTH its scale) or a cubic B-spline (the crossover is a quadratic B-spline's distribution
+function, ROW_WIDTH its knot spacing h)."""
 WINDOW = 4
 """Most steps toward later targets the blend follows at once; older ones count as done."""
 

@@ -23,6 +23,12 @@ class LoopParams(BaseModel):
     gain_width: float = Field(
         default=0.1, gt=0, description="width s of the sigmoid's rise, in normalised error"
     )
+    accuracy_exponent: float = Field(
+        default=0.3,
+        ge=0,
+        description="p: a position target asked with accuracy W homes in with the gain "
+        "g_lo + (g_hi - g_lo) min(1, W / (2 eps_c D))^p at the target (0: accuracy has no effect)",
+    )
     filter_frequency: float = Field(
         default=15.0, gt=0, description="omega of the critically damped output filter, rad/s"
     )

@@ -23,9 +23,12 @@ from smhw.model.layout import (
     CS_STEPS,
     CSF_ERROR,
     CSF_T0,
+    KERNELS,
     ORIENTATION,
     POSITION,
     ROW_D,
+    ROW_G_HI,
+    ROW_KERNEL,
     ROW_MID,
     ROW_VALUE,
     ROW_WIDTH,
@@ -37,23 +40,44 @@ from smhw.model.rotations import quat_matrix
 F64 = NDArray[np.float64]
 
 
-def gain(eps: float, chain: Chain) -> float:
-    """The sigmoid g(eps): g_lo far from the target, rising to g_hi as the normalised error goes to 0."""
+def gain(eps: float, chain: Chain, g_hi: float) -> float:
+    """The sigmoid g(eps): g_lo far from the target, rising to g_hi (the blended targets' gain at the
+    target) as the normalised error goes to 0."""
     p = chain.loop
     z = min(50.0, max(-50.0, (p.gain_knee - eps) / p.gain_width))
-    return p.gain_low + (p.gain_high - p.gain_low) / (1.0 + math.exp(-z))
+    return p.gain_low + (g_hi - p.gain_low) / (1.0 + math.exp(-z))
+
+
+def spline_step(u: float) -> float:
+    """Distribution function of the centred quadratic B-spline (support [-1.5, 1.5]), a C2 step.
+
+    Its steps at unit spacing add up to the weights of a uniform cubic B-spline, which sum to one
+    at every instant: the virtual target keeps moving through evenly spaced targets."""
+    if u <= -1.5:
+        return 0.0
+    if u >= 1.5:
+        return 1.0
+    if u < -0.5:
+        return (u + 1.5) ** 3 / 6.0
+    if u > 0.5:
+        return 1.0 - (1.5 - u) ** 3 / 6.0
+    return 0.5 + 0.75 * u - u**3 / 3.0
 
 
 def crossover(row: F64, t: float) -> float:
-    """Share of the step from the previous row to ``row`` at time t (a logistic; see coarticulation)."""
+    """Share of the step from the previous row to ``row`` at time t (a logistic or a spline step;
+    see coarticulation)."""
+    if row[ROW_KERNEL] == KERNELS["spline"]:
+        return spline_step((t - row[ROW_MID]) / row[ROW_WIDTH])
     z = min(50.0, max(-50.0, (t - row[ROW_MID]) / row[ROW_WIDTH]))
     return 1.0 / (1.0 + math.exp(-z))
 
 
 def blend(
     rows: list[F64], cursor: int, t: float, width: int, quaternion: bool
-) -> tuple[F64, int, int, float]:
-    """Eq. 2.2 as a virtual target: (value, cursor, dominant row, blended amplitude).
+) -> tuple[F64, int, int, float, float]:
+    """Eq. 2.2 as a virtual target: (value, cursor, dominant row, blended amplitude, blended gain
+    at the target).
 
     The value is the last completed row's plus every step under way, each weighted by its crossover.
     """
@@ -64,6 +88,7 @@ def blend(
         cursor += 1  # at most WINDOW steps under way: the oldest counts as done
     value = rows[cursor][ROW_VALUE : ROW_VALUE + width].copy()
     amplitude = float(rows[cursor][ROW_D])
+    g_hi = float(rows[cursor][ROW_G_HI])
     dominant = cursor
     for r in range(cursor + 1, min(len(rows), cursor + WINDOW + 1)):
         f = crossover(rows[r], t)
@@ -77,9 +102,10 @@ def blend(
         else:
             value += f * (new - rows[r - 1][ROW_VALUE : ROW_VALUE + width])
         amplitude += f * float(rows[r][ROW_D] - rows[r - 1][ROW_D])
+        g_hi += f * float(rows[r][ROW_G_HI] - rows[r - 1][ROW_G_HI])
         if f >= 0.5:
             dominant = r
-    return value, cursor, dominant, amplitude
+    return value, cursor, dominant, amplitude, g_hi
 
 
 class ReferenceController(Controller):
@@ -113,13 +139,15 @@ class ReferenceController(Controller):
         start, count = self._seg[c, kind]
         return [self._tgt[start + k] for k in range(count)]
 
-    def _blend(self, c: int, kind: int, t: float, width: int, quaternion: bool = False) -> tuple[F64, float]:
-        value, cursor, dominant, amplitude = blend(
+    def _blend(
+        self, c: int, kind: int, t: float, width: int, quaternion: bool = False
+    ) -> tuple[F64, float, float]:
+        value, cursor, dominant, amplitude, g_hi = blend(
             self._rows(c, kind), int(self.cstate_i[c, CS_CURSOR + kind]), t, width, quaternion
         )
         self.cstate_i[c, CS_CURSOR + kind] = cursor
         self.cstate_i[c, CS_DOMINANT + kind] = dominant
-        return value, amplitude
+        return value, amplitude, g_hi
 
     def _step(self, c: int, t: float) -> None:
         chain = self.body.chains[c]
@@ -137,18 +165,18 @@ class ReferenceController(Controller):
             rows: list[F64] = []
             errors: list[F64] = []
             if pos_on:
-                target, amp = self._blend(c, POSITION, t, 3)
+                target, amp, g_hi = self._blend(c, POSITION, t, 3)
                 e = ej.position - target
                 self.cstate_f[c, CSF_ERROR + POSITION] = np.linalg.norm(e)
-                g = gain(float(np.linalg.norm(e)) / max(amp, p.min_distance), chain)
+                g = gain(float(np.linalg.norm(e)) / max(amp, p.min_distance), chain, g_hi)
                 rows.append(ej.linear)
                 errors.append(g * e)
             if ori_on:
-                quat, amp = self._blend(c, ORIENTATION, t, 4, quaternion=True)
+                quat, amp, g_hi = self._blend(c, ORIENTATION, t, 4, quaternion=True)
                 rt = quat_matrix(quat)
                 e_o: F64 = 0.5 * np.sum(np.cross(rt.T, ej.rotation.T), axis=0)
                 self.cstate_f[c, CSF_ERROR + ORIENTATION] = np.linalg.norm(e_o)
-                g = gain(float(np.linalg.norm(e_o)) / max(amp, p.min_angle), chain)
+                g = gain(float(np.linalg.norm(e_o)) / max(amp, p.min_angle), chain, g_hi)
                 rows.append(p.orientation_scale * ej.angular)
                 errors.append(g * p.orientation_scale * e_o)
             jac = np.vstack(rows)
@@ -164,11 +192,11 @@ class ReferenceController(Controller):
                 if ori_on:
                     dq -= jac[k : k + 3].T @ err[k : k + 3] / p.orientation_scale**2
         if ang_on:
-            target, amp = self._blend(c, ANGLES, t, chain.dof)
+            target, amp, g_hi = self._blend(c, ANGLES, t, chain.dof)
             mask = self.tracks.angle_mask[sl] > 0
             diff = np.where(mask, qo - target, 0.0)
             self.cstate_f[c, CSF_ERROR + ANGLES] = np.linalg.norm(diff)
-            dq -= gain(float(np.linalg.norm(diff)) / max(amp, p.min_angle), chain) * diff
+            dq -= gain(float(np.linalg.norm(diff)) / max(amp, p.min_angle), chain, g_hi) * diff
         q = self.q[sl]
         lo, hi = chain.lower, chain.upper
         over = q > hi - p.limit_margin

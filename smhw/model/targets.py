@@ -4,6 +4,9 @@ A :class:`Target` asks one chain to go somewhere around time ``t``: a Cartesian 
 end point, an ``orientation`` of the end frame, and/or joint ``angles``. ``tau`` (s^2) and ``K`` set
 its Gaussian weight ``K exp(-(t - t_j)^2 / tau)`` in the coarticulation blend (eq. 2.2); ``hold``
 (s) keeps that weight at its peak from ``t`` to ``t + hold``, so the chain comes to rest there.
+``blend = "spline"`` gives the weight a cubic B-spline's shape instead (a virtual target that keeps
+moving through evenly spaced targets: curves, cyclic figures). ``accuracy`` (m) is the size of the
+zone the end point must end in (Fitts' W): tighter targets are approached more slowly.
 
 The file is TOML (version 1); :func:`load_targets` checks it against a body and reports problems
 as ``file:line: target[i].field: message``; :func:`dumps_targets` writes one back.
@@ -17,7 +20,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import Annotated, Literal
+from typing import Annotated, Literal, get_args
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
@@ -31,7 +34,10 @@ from smhw.tomlconf import KeyPath, TomlFile, load, loads
 DEFAULT_TAU = 0.02
 """s^2: a Gaussian of standard deviation 0.1 s around the target time."""
 DEFAULT_K = 1.0
+Blend = Literal["gaussian", "spline"]
+"""Shape of a target's weight in the blend (docs/targets.md)."""
 
+BLENDS: tuple[str, ...] = get_args(Blend)
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 
@@ -52,6 +58,11 @@ class Target:
     tau: float = DEFAULT_TAU
     K: float = DEFAULT_K
     hold: float = 0.0
+    accuracy: float | None = None
+    """m: Fitts' W, the diameter of the zone around ``position`` the end point must end in (None:
+    the loop's own approach; see docs/model.md). Only with a position."""
+    blend: Blend = "gaussian"
+    """Shape of the weight: eq. 2.2's Gaussian, or a cubic B-spline of the same standard deviation."""
     line: int | None = field(default=None, compare=False)
     """Line in the target file it came from, for messages (None if built in code)."""
 
@@ -86,6 +97,15 @@ def target_problems(body: Body, target: Target) -> list[tuple[str, str]]:
         out.append(("K", f"must be > 0 (got {target.K})"))
     if finite("hold", [target.hold]) and target.hold < 0:
         out.append(("hold", f"must be >= 0 s (got {target.hold})"))
+    if target.accuracy is not None:
+        if finite("accuracy", [target.accuracy]) and target.accuracy <= 0:
+            out.append(
+                ("accuracy", f"must be > 0 m (the diameter of the target zone; got {target.accuracy})")
+            )
+        if target.position is None:
+            out.append(("accuracy", "applies to a position: give the target a position, or drop accuracy"))
+    if target.blend not in BLENDS:
+        out.append(("blend", f"unknown blend {target.blend!r}; use one of {', '.join(map(repr, BLENDS))}"))
     if target.position is None and target.orientation is None and not target.angles:
         out.append(("position", "a target needs at least one of position, orientation, angles"))
     if target.position is not None:
@@ -196,6 +216,7 @@ class _Defaults(BaseModel):
     tau: Positive = DEFAULT_TAU
     K: Positive = DEFAULT_K
     hold: Annotated[float, Field(ge=0, allow_inf_nan=False)] = 0.0
+    blend: Blend = "gaussian"
 
 
 class _Entry(BaseModel):
@@ -208,6 +229,8 @@ class _Entry(BaseModel):
     tau: Positive | None = None
     K: Positive | None = None
     hold: Annotated[float, Field(ge=0, allow_inf_nan=False)] | None = None
+    accuracy: Positive | None = None
+    blend: Blend | None = None
 
 
 class _File(BaseModel):
@@ -239,6 +262,8 @@ def parse_targets(file: TomlFile, body: Body) -> list[Target]:
             tau=e.tau if e.tau is not None else doc.defaults.tau,
             K=e.K if e.K is not None else doc.defaults.K,
             hold=e.hold if e.hold is not None else doc.defaults.hold,
+            accuracy=e.accuracy,
+            blend=e.blend if e.blend is not None else doc.defaults.blend,
             line=headers[i] if len(headers) == len(doc.target) else file.line_of(where),
         )
         problems = target_problems(body, tg)
@@ -281,6 +306,10 @@ def dumps_targets(targets: Iterable[Target], defaults: Mapping[str, float] | Non
         for k in ("tau", "K", "hold"):
             if getattr(tg, k) != d[k]:
                 lines.append(f"{k} = {_num(getattr(tg, k))}")
+        if tg.accuracy is not None:
+            lines.append(f"accuracy = {_num(tg.accuracy)}")
+        if tg.blend != "gaussian":
+            lines.append(f'blend = "{tg.blend}"')
     return "\n".join(lines) + "\n"
 
 

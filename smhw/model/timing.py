@@ -17,21 +17,25 @@ from smhw.model.params import LoopParams
 from smhw.motorlaws import WINDOW_FRACTION
 
 
-def _gain(eps: float, p: LoopParams) -> float:
+def _gain(eps: float, p: LoopParams, g_hi: float) -> float:
     z = min(50.0, max(-50.0, (p.gain_knee - eps) / p.gain_width))
-    return p.gain_low + (p.gain_high - p.gain_low) / (1.0 + math.exp(-z))
+    return p.gain_low + (g_hi - p.gain_low) / (1.0 + math.exp(-z))
 
 
 @functools.lru_cache(maxsize=64)
-def movement_time(p: LoopParams, fraction: float = WINDOW_FRACTION) -> float:
+def movement_time(p: LoopParams, fraction: float = WINDOW_FRACTION, gain_high: float | None = None) -> float:
     """Seconds from a target's onset (a step of the virtual target) until the filtered output's
-    speed has fallen below ``fraction`` of its peak: the end of the movement window."""
+    speed has fallen below ``fraction`` of its peak: the end of the movement window.
+
+    ``gain_high``: the gain at the target if not the loop's own (a target asked with an accuracy,
+    :func:`smhw.model.coarticulation.homing_gain`)."""
+    g_hi = p.gain_high if gain_high is None else gain_high
     dt = 1.0 / p.rate
     f11, f12, f21, f22 = filter_coefficients(p.filter_frequency, dt)
     x, y, v = 1.0, 1.0, 0.0  # error of the state, of the output, output velocity; target at 0
     peak = 0.0
     for n in range(1, int(30.0 / dt)):
-        x -= dt * _gain(abs(x), p) * x
+        x -= dt * _gain(abs(x), p, g_hi) * x
         y, v = f11 * y + f12 * v + (1.0 - f11) * x, f21 * y + f22 * v - f21 * x
         peak = max(peak, abs(v))
         past_peak = y < 0.5

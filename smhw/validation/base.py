@@ -114,13 +114,21 @@ POINT_TAU = 0.005
 
 
 def point_to_point(
-    ctx: StudyContext, start: F64, goal: F64, *, record_rate: float = 500.0, settle: float = 1.8
+    ctx: StudyContext,
+    start: F64,
+    goal: F64,
+    *,
+    record_rate: float = 500.0,
+    settle: float = 1.8,
+    accuracy: float | None = None,
 ) -> Trial:
-    """A reach from ``start`` to ``goal``: two crisp targets, so the virtual target steps at STEP_AT."""
+    """A reach from ``start`` to ``goal``: two crisp targets, so the virtual target steps at STEP_AT.
+
+    ``accuracy`` (m): the goal's width W, given to the model (None: the loop's own approach)."""
     chain = "right_arm"
     targets = [
         Target(chain, START_AT, position=_t3(start), tau=POINT_TAU),
-        Target(chain, 2 * STEP_AT - START_AT, position=_t3(goal), tau=POINT_TAU),
+        Target(chain, 2 * STEP_AT - START_AT, position=_t3(goal), tau=POINT_TAU, accuracy=accuracy),
     ]
     rec = simulate(ctx.body, targets, record_rate=record_rate, duration=STEP_AT + settle)
     return Trial(rec, start, goal, STEP_AT)

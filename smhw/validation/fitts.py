@@ -1,10 +1,11 @@
 """Study 4, Fitts' law (seed Fig. 6): movement time against the index of difficulty.
 
-Reaches of three distances (10, 20, 30 cm scaled to the body) along one diagonal, each judged
-against three target widths (1, 2, 4 cm scaled). The model is not told the width: the same
-movement serves all three, and the time it takes to settle inside W/2 is what depends on W.
-MT runs from movement onset (speed above 5 % of the peak) until the end point stays within W/2
-of the target; ID = log2(D/W + 1) (Shannon). MT = a + b ID is fitted by least squares.
+Reaches of three distances (10, 20, 30 cm scaled to the body) along one diagonal, each toward
+targets of three widths (1, 2, 4 cm scaled): one movement per (D, W), the target given to the
+model with ``accuracy = W`` (the loop homes in more gently on tighter targets,
+:func:`smhw.model.coarticulation.homing_gain`). MT runs from movement onset (speed above 5 % of
+the peak) until the end point stays within W/2 of the target; ID = log2(D/W + 1) (Shannon).
+MT = a + b ID is fitted by least squares.
 """
 
 from __future__ import annotations
@@ -32,16 +33,17 @@ def run(ctx: StudyContext) -> StudyResult:
     for d0 in DISTANCES:
         d = d0 * ctx.scale
         goal = start + d * DIRECTION
-        trial = point_to_point(ctx, start, goal, record_rate=1000.0, settle=2.5)
-        t, x = trial.recording.t, trial.recording.end_point("right_arm")
-        v = motorlaws.speed(t, x)
-        after = int(np.searchsorted(t, trial.go))
-        k = after + int(np.argmax(v[after:]))
-        first, _ = motorlaws.movement_window(v, around=k)
-        onset = float(t[first])
         for w0 in WIDTHS:
             w = w0 * ctx.scale
+            trial = point_to_point(ctx, start, goal, record_rate=1000.0, settle=2.5, accuracy=w)
+            t, x = trial.recording.t, trial.recording.end_point("right_arm")
+            v = motorlaws.speed(t, x)
+            after = int(np.searchsorted(t, trial.go))
+            k = after + int(np.argmax(v[after:]))
+            first, _ = motorlaws.movement_window(v, around=k)
+            onset = float(t[first])
             mt = settle_time(t[first:], x[first:], goal, w / 2.0) - onset
+            profile = motorlaws.speed_profile(t, x, around=k)  # the 5 % window, as in the reach study
             conditions.append(
                 {
                     "distance_m": round(d, 4),
@@ -49,6 +51,10 @@ def run(ctx: StudyContext) -> StudyResult:
                     "id_bits": shannon_id(d, w),
                     "movement_time_s": mt,
                     "tpeak_over_mt": float(t[k] - onset) / mt,
+                    "peak_speed_m_s": float(v[k]),
+                    "window_peak_over_mean": profile.peak_to_mean,
+                    "window_tpeak": profile.time_to_peak,
+                    "window_peaks": profile.peaks,
                 }
             )
     fit = fitts_fit([c["id_bits"] for c in conditions], [c["movement_time_s"] for c in conditions])
@@ -63,8 +69,8 @@ def run(ctx: StudyContext) -> StudyResult:
         conditions,
         figures,
         [
-            "the model has no accuracy input: one movement per distance, judged against each width; "
-            "t_peak/MT falls as ID rises because the settling tail lengthens",
+            "one movement per (D, W), the target given with accuracy = W: the gain at the target is "
+            "lowered for tight targets, so the final approach lengthens; t_peak/MT falls as ID rises",
         ],
     )
 

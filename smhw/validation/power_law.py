@@ -2,9 +2,11 @@
 
 Ellipses (8 targets per cycle) and figure-eights (10 per cycle) in the frontal plane, at three
 sizes and three tempos, four cycles each; the middle two cycles are measured. Each target is a
-position with the compiler's default width (sigma = 0.4 x the interval between targets): the
-shape of the speed along the path comes from the model's blend and loop, not from the targets,
-which are points at equal time steps. beta is fitted by :func:`smhw.validation.metrics.power_law`
+position with the compiler's default width (sigma = 0.4 x the interval between targets) and the
+spline blend a cyclic figure asks for (``blend = "spline"``: the virtual target keeps moving
+between targets instead of dwelling near each; docs/model.md): the shape of the speed along the
+path comes from the model's blend and loop, not from the targets, which are points at equal time
+steps. beta is fitted by :func:`smhw.validation.metrics.power_law`
 (Savitzky-Golay derivatives, samples below 25 % of peak speed and the flattest 10 % left out,
 log V on log R), the same estimator for both shapes.
 """
@@ -17,12 +19,15 @@ from typing import Any
 import numpy as np
 
 from smhw.gesture.vocabulary import STYLES
-from smhw.model.targets import Target
+from smhw.model.targets import Blend, Target
 from smhw.validation.base import F64, StudyContext, StudyResult, in_band, summary
 from smhw.validation.metrics import power_law, smoothed_kinematics, v_over_r13
 from smhw.viz.mpl import pyplot
 from smhw.viz.recording import Recording, simulate
 
+BLEND: Blend = "spline"
+"""The weight shape of the cycles' targets (the 'gaussian' blend leaves a speed ripple at the target
+rate: figure-eights then give r2 0.79-0.91, docs/validation.md)."""
 BETA = (0.28, 0.38)
 R2_MIN = 0.9
 CYCLES = 4
@@ -42,7 +47,7 @@ def _point(kind: str, centre: F64, a: float, b: float, theta: float) -> F64:
 
 
 def trace(
-    ctx: StudyContext, kind: str, a: float, b: float, period: float, per_cycle: int
+    ctx: StudyContext, kind: str, a: float, b: float, period: float, per_cycle: int, blend: Blend = BLEND
 ) -> tuple[Recording, float]:
     """Run one cyclic figure; returns the recording and the time its first cycle starts."""
     s = ctx.space.side("right")
@@ -62,7 +67,9 @@ def trace(
     for j in range(1, per_cycle * CYCLES + 1):
         p = _point(kind, centre, a, b, 2.0 * math.pi * j / per_cycle)
         targets.append(
-            Target("right_arm", start + j * dt, position=(p[0], p[1], p[2]), tau=2.0 * sigma * sigma)
+            Target(
+                "right_arm", start + j * dt, position=(p[0], p[1], p[2]), tau=2.0 * sigma * sigma, blend=blend
+            )
         )
     rec = simulate(ctx.body, targets, record_rate=200.0, duration=start + CYCLES * period + 1.0)
     return rec, start
@@ -87,6 +94,7 @@ def run(ctx: StudyContext) -> StudyResult:
                         "size_m": [round(a, 4), round(b, 4)],
                         "period_s": period,
                         "targets_per_cycle": per_cycle,
+                        "blend": BLEND,
                         "beta": fit.beta,
                         "r2": fit.r2,
                         "K": fit.K,

@@ -1,6 +1,5 @@
 """``smhw validate`` on the human model: report.json holds every study's numbers and bands, and the
-bands hold. Two bands the model's current defaults miss are strict expected failures: they say
-the numbers, and they turn into errors the day the model meets them (remove the marker then)."""
+bands hold (docs/validation.md has the numbers)."""
 
 from __future__ import annotations
 
@@ -69,18 +68,15 @@ def test_power_law_on_ellipses(report: dict[str, Any]) -> None:
         assert lo <= c["beta"] <= hi and c["r2"] >= 0.9, c
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="model defaults: figure-eights from 10 targets/cycle give beta 0.27-0.35 but r2 0.79-0.91 "
-    "(speed ripple at the target rate: the virtual target dwells near each target); docs/validation.md",
-)
 def test_power_law_on_figure_eights(report: dict[str, Any]) -> None:
     pl = report["power_law"]
     lo, hi = pl["band"]["beta"]
     eights = [c for c in pl["conditions"] if c["shape"] == "figure-eight"]
-    assert len(eights) >= 6
+    assert len({tuple(c["size_m"]) for c in eights}) >= 3 and len({c["period_s"] for c in eights}) >= 3
     for c in eights:
+        assert c["targets_per_cycle"] <= 10  # five per loop: a few targets, not a sampled curve
         assert lo <= c["beta"] <= hi and c["r2"] >= 0.9, c
+    assert pl["passed"]
 
 
 def test_concatenation_is_measured_against_a_control_that_stops(report: dict[str, Any]) -> None:
@@ -99,18 +95,27 @@ def test_concatenated_primitives_do_not_stop(report: dict[str, Any]) -> None:
     assert cat["passed"]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="model defaults: b = 72 ms/bit (r2 0.99), below the 80-200 band: the loop settles too fast "
-    "for the tightest widths; see docs/validation.md",
-)
 def test_fitts_law(report: dict[str, Any]) -> None:
     fitts = report["fitts"]
     assert len({c["distance_m"] for c in fitts["conditions"]}) >= 3
     assert len({c["width_m"] for c in fitts["conditions"]}) >= 3
+    assert (fitts["band"]["b_ms_per_bit"], fitts["band"]["r2_min"]) == ([80.0, 200.0], 0.9)
     lo, hi = fitts["band"]["b_ms_per_bit"]
     assert lo <= fitts["b_ms_per_bit"] <= hi
     assert fitts["r2"] >= 0.9
+    assert fitts["passed"]
+
+
+def test_fitts_movements_are_single_bells_that_slow_down_for_tighter_targets(report: dict[str, Any]) -> None:
+    """One movement per (D, W): a tighter target at the same distance is reached at a lower peak speed."""
+    by_distance: dict[float, list[tuple[float, float]]] = {}
+    for c in report["fitts"]["conditions"]:
+        assert c["window_peaks"] == 1, c
+        by_distance.setdefault(c["distance_m"], []).append((c["width_m"], c["peak_speed_m_s"]))
+    for rows in by_distance.values():
+        rows.sort()
+        speeds = [r[1] for r in rows]
+        assert speeds == sorted(speeds) and speeds[0] < 0.95 * speeds[-1], rows
 
 
 def test_fitts_fit_is_linear_and_time_to_peak_falls_with_difficulty(report: dict[str, Any]) -> None:
