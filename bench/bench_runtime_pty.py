@@ -60,6 +60,7 @@ def floor(url: str, seconds: float) -> np.ndarray:
     with open_bus(url, retries=1) as bus:
         for i in ids:
             bus.ping(i)
+            bus.write(i, "return_delay_time", 0)  # as the runtime sets it (smhw.runtime.settings)
         bus.torque_on(ids)
         end = time.perf_counter() + seconds
         k = 0

@@ -54,3 +54,30 @@ def dxl2_train_ok(data: bytes, ids: bytes, length: int, table: np.ndarray) -> bo
         if data[p + size - 2] != (crc & 0xFF) or data[p + size - 1] != (crc >> 8):
             return False
     return True
+
+
+@_jit
+def dxl2_fast_train_ok(data: bytes, ids: bytes, length: int, table: np.ndarray) -> bool:  # pragma: no cover
+    """True when ``data`` is exactly a FAST_SYNC_READ reply (never stuffed): the 8-byte header
+    (broadcast ID, LEN, 0x55), then per ID of ``ids`` in order ``ERR ID data(length) CRC``, each
+    segment's CRC continuing the CRC of every byte before it."""
+    seg = length + 4
+    n = len(ids)
+    if len(data) != 8 + n * seg:
+        return False
+    if data[0] != 0xFF or data[1] != 0xFF or data[2] != 0xFD or data[3] != 0 or data[4] != 0xFE:
+        return False
+    if data[5] | (data[6] << 8) != len(data) - 7 or data[7] != 0x55:
+        return False
+    crc = 0
+    pos = 0
+    for k in range(n):
+        end = 8 + k * seg + seg - 2
+        if data[8 + k * seg + 1] != ids[k]:
+            return False
+        for i in range(pos, end):
+            crc = ((crc << 8) ^ table[((crc >> 8) ^ data[i]) & 0xFF]) & 0xFFFF
+        if data[end] != (crc & 0xFF) or data[end + 1] != (crc >> 8):
+            return False
+        pos = end
+    return True

@@ -20,7 +20,7 @@ from dynamixel_sdk.protocol1_packet_handler import Protocol1PacketHandler
 from smhw.drivers.bus import Fail, Reply, ServoBus, StatusVerdict
 from smhw.drivers.collect import Layout, collect
 from smhw.drivers.errors import BusError, PortError
-from smhw.drivers.fastpath import dxl2_status_train, dxl2_sync_write
+from smhw.drivers.fastpath import dxl2_fast_train, dxl2_status_train, dxl2_sync_write
 from smhw.drivers.sdk_fixes import Protocol2Handler, p1_bulk_read_tx
 from smhw.drivers.url import COMMON_OPTIONS, Option, choice_option, int_option
 from smhw.protocol import dxl1, dxl2
@@ -264,6 +264,10 @@ class DynamixelBus(ServoBus):
         total = 8 + len(ids) * seg
         port.expect(total, len(ids))
         port.fill(total)
+        train = dxl2_fast_train(port.buffered(), ids, length)
+        if train is not None:  # the healthy case; otherwise the SDK frames what came
+            port.consume(total)
+            return dict(train)
         rx, result = self.ph.rxPacket(port, True)
         out: dict[int, Reply | Fail] = {}
         if result == rd.COMM_SUCCESS:

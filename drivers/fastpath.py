@@ -97,6 +97,23 @@ def dxl2_status_train(buf: bytes | bytearray, ids: Sequence[int], length: int) -
     return out
 
 
+def dxl2_fast_train(buf: bytes | bytearray, ids: Sequence[int], length: int) -> Replies | None:
+    """The segments of a FAST_SYNC_READ reply of ``length`` bytes from ``ids``, if ``buf`` is
+    exactly that reply (fast replies are never stuffed), in order, every running CRC good;
+    otherwise None."""
+    data = bytes(buf)
+    k = kernels()
+    if not k.dxl2_fast_train_ok(data, bytes(ids), length, k.CRC_TABLE):
+        return None
+    seg = length + 4
+    out: Replies = {}
+    pos = 8
+    for servo in ids:
+        out[servo] = (data[pos + 2 : pos + 2 + length], data[pos])
+        pos += seg
+    return out
+
+
 # -- Feetech SCS/STS ----------------------------------------------------------------------------------
 def feetech_checksum(body: bytes | bytearray) -> int:
     """The Feetech checksum: the inverted low byte of the sum of ID through the last parameter."""

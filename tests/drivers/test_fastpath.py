@@ -9,8 +9,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scservo_sdk.protocol_packet_handler import protocol_packet_handler
 
-from smhw.drivers import open_bus
+from smhw.drivers import dynamixel, open_bus
 from smhw.drivers.fastpath import (
+    dxl2_fast_train,
     dxl2_status_train,
     dxl2_sync_write,
     feetech_status_train,
@@ -207,3 +208,42 @@ def test_a_train_the_fast_path_refuses_is_still_read_by_the_sdk() -> None:
     got = bus.sync_read("present_position", [1, 2])  # 1 damaged, 2 still good
     assert dict(got) == {2: 1234} and set(got.failures) == {1}
     assert bus.health()[1].crc_errors == 1
+
+
+def fast_reply(ids: list[int], values: list[bytes], errors: list[int] | None = None) -> bytes:
+    errs = errors or [0] * len(ids)
+    return dxl2.encode_fast_status([(e, i, v) for e, i, v in zip(errs, ids, values, strict=True)])
+
+
+def test_dxl2_fast_train() -> None:
+    ids = [4, 2, 9]
+    values = [b"\x01\x00\x00\x00", b"\x02\x00\x00\x00", b"\x03\x00\x00\x80"]
+    reply = fast_reply(ids, values, [0, 0x80, 0])
+    assert dxl2_fast_train(reply, ids, 4) == {4: (values[0], 0), 2: (values[1], 0x80), 9: (values[2], 0)}
+    for k in range(len(reply)):
+        damaged = reply[:k] + bytes((reply[k] ^ 0x10,)) + reply[k + 1 :]
+        assert dxl2_fast_train(damaged, ids, 4) is None, k
+    assert dxl2_fast_train(reply + b"\x00", ids, 4) is None
+    assert dxl2_fast_train(reply, [4, 9, 2], 4) is None
+    plain = fast_reply([1], [b"\xff\xff\xfd\x00"])  # fast replies are never stuffed (e-manual)
+    assert dxl2_fast_train(plain, [1], 4) == {1: (b"\xff\xff\xfd\x00", 0)}
+
+
+def test_fast_sync_read_on_the_simulator_uses_the_fast_train(monkeypatch: pytest.MonkeyPatch) -> None:
+    filed: list[bool] = []
+
+    def spy(buf: bytes, ids: list[int], length: int) -> object:
+        out = dxl2_fast_train(buf, ids, length)
+        filed.append(out is not None)
+        return out
+
+    monkeypatch.setattr(dynamixel, "dxl2_fast_train", spy)
+    sim = sim_bus({i: "xl430-w250" for i in (1, 2, 3)}, return_delay=0)
+    with open_bus(sim, fast_sync_read="on") as bus:
+        for i in (1, 2, 3):
+            bus.ping(i)
+            bus.write(i, "homing_offset", 100 * i)
+        got = bus.sync_read("present_position", [1, 2, 3])
+        want = {i: sim.servo(i).get("present_position") for i in (1, 2, 3)}
+        assert dict(got) == want and not got.failures
+        assert filed == [True]
