@@ -53,6 +53,7 @@ from smhw.runtime.checks import (
 )
 from smhw.runtime.clock import Clock, VirtualClock
 from smhw.runtime.config import Policy, Puppet
+from smhw.runtime.gcpause import GcPacer
 from smhw.runtime.jointmap import GoalLimiter, JointMap, Ramp, ramp_duration
 from smhw.runtime.loop import Ticker, TimingSummary
 from smhw.runtime.recording import RuntimeRecorder
@@ -395,13 +396,16 @@ class Session:
         """Ramp in, play ``targets`` for ``duration`` s (default: last target + 1 s), stop per policy."""
         if not self._started:
             raise RuntimeError("start() first")
+        pacer = GcPacer(self.clock.realtime)
         try:
             self._prepare(targets, duration, record, hooks)
+            pacer.begin()
             while self.phase != "done":
                 k = self.ticker.wait()
                 self.cycle(k)
                 if progress is not None:
                     progress(self, self._t(k), self.duration)
+                pacer.idle(self.ticker.deadline(k + 1) - self.clock.now())
         except BaseException:
             self.reason = "error"
             log.exception("runtime error; ending torque-safe")
@@ -409,6 +413,7 @@ class Session:
                 self._safe_end()
             raise
         finally:
+            pacer.end()
             self.ticker.finish()
             if self.recorder is not None:
                 self.recorder.close()
