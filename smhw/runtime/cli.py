@@ -16,6 +16,8 @@ if TYPE_CHECKING:
 
 EXIT_FAULT = 1
 EXIT_INTERRUPTED = 130
+REFRESH_SLACK_S = 0.7e-3
+"""The progress bar is redrawn only in a cycle that left at least this long before the next."""
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -156,13 +158,16 @@ def run(args: argparse.Namespace) -> int:
         TimeElapsedColumn(),
         console=err,
         disable=args.quiet,
+        auto_refresh=False,  # a refresh thread would take the GIL mid-cycle; see tick()
     )
     task = progress.add_task("ramp-in", total=None, t=0.0, overruns=0, faults=0)
     last = [0.0]
 
     def tick(session: Session, t: float, duration: float) -> None:
+        # Drawn from the loop itself, 4 times a second, and only when the cycle left enough time
+        # before the next deadline: a refresh costs 0.5-1.5 ms of Python.
         now = time.perf_counter()
-        if now - last[0] < 0.1 and session.phase != "done":
+        if session.phase != "done" and (now - last[0] < 0.25 or session.slack() < REFRESH_SLACK_S):
             return
         last[0] = now
         wd = session.watchdog
@@ -175,6 +180,7 @@ def run(args: argparse.Namespace) -> int:
             overruns=session.ticker.overruns,
             faults=len(wd.events) if wd is not None else 0,
         )
+        progress.refresh()
 
     with progress:
         result = play(

@@ -253,6 +253,10 @@ class Session:
 
     # ---- requests (signal handlers, motor programs) --------------------------------------
 
+    def slack(self) -> float:
+        """Seconds left before the next cycle's deadline (negative: the cycle is late)."""
+        return self.ticker.deadline(self.ticker.k + 1) - self.clock.now()
+
     def request_stop(self, reason: StopReason = "interrupted") -> None:
         """End the show at the next cycle with the stop policy (a fault: with the fault policy)."""
         if self._stop_request is None:
@@ -405,7 +409,7 @@ class Session:
                 self.cycle(k)
                 if progress is not None:
                     progress(self, self._t(k), self.duration)
-                pacer.idle(self.ticker.deadline(k + 1) - self.clock.now())
+                pacer.idle(self.slack())
         except BaseException:
             self.reason = "error"
             log.exception("runtime error; ending torque-safe")
