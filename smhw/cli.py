@@ -15,39 +15,60 @@ from collections.abc import Callable, Sequence
 from smhw import __version__
 from smhw.errors import SmhwError
 
-COMMAND_MODULES: tuple[str, ...] = (
-    "smhw.demo",
-    "smhw.sim.cli",
-    "smhw.drivers.cli",
-    "smhw.model.cli",
-    "smhw.gesture.cli",
-    "smhw.runtime.cli",
-    "smhw.validation.cli",
-    "smhw.viz.cli",
-    "smhw.demonstration",
-    "smhw.calibration.cli",
-    "smhw.motor.cli",
-)
-"""Modules that add subcommands, in the order ``smhw --help`` lists them."""
+COMMANDS: dict[str, str] = {
+    "demo": "smhw.demo",
+    "sim": "smhw.sim.cli",
+    "scan": "smhw.drivers.cli",
+    "doctor": "smhw.drivers.cli",
+    "generate": "smhw.model.cli",
+    "compile": "smhw.gesture.cli",
+    "play": "smhw.runtime.cli",
+    "validate": "smhw.validation.cli",
+    "plot": "smhw.viz.cli",
+    "preview": "smhw.viz.cli",
+    "extract-targets": "smhw.demonstration",
+    "calibrate": "smhw.calibration.cli",
+    "setup-motors": "smhw.calibration.cli",
+    "walk": "smhw.motor.cli",
+}
+"""Each subcommand and the module that registers it, in the order ``smhw --help`` lists them.
+
+Why the table: importing every capability (numpy, scipy, numba, the SDKs) costs over a second, so
+a command imports only its own module; ``smhw --help`` and unknown commands import them all.
+tests/core/test_cli.py checks that each module registers exactly the commands listed here."""
+
+COMMAND_MODULES: tuple[str, ...] = tuple(dict.fromkeys(COMMANDS.values()))
+"""Modules that add subcommands, in help order."""
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command: str | None = None, *, commands: bool = True) -> argparse.ArgumentParser:
+    """The parser with every command, only the module of ``command`` when it is known, or none
+    (``commands=False``, for ``smhw --version``)."""
     parser = argparse.ArgumentParser(
         prog="smhw",
         description="Drive servo puppets (Dynamixel, Feetech) with a human-like sensory-motor model.",
     )
     parser.add_argument("--version", action="version", version=f"smhw {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in COMMAND_MODULES:
+    modules = (COMMANDS[command],) if command in COMMANDS else COMMAND_MODULES if commands else ()
+    for name in modules:
         module = importlib.import_module(name)
         module.register(sub)
     return parser
 
 
+def _command_word(argv: Sequence[str]) -> str | None:
+    """The subcommand named on the command line (the first word that is not an option)."""
+    return next((a for a in argv if not a.startswith("-")), None)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script; returns the process exit code."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    words = list(sys.argv[1:] if argv is None else argv)
+    command = _command_word(words)
+    version_only = command is None and "--version" in words and not {"-h", "--help"} & set(words)
+    parser = build_parser(command, commands=not version_only)
+    args = parser.parse_args(words)
     func: Callable[[argparse.Namespace], int | None] | None = getattr(args, "func", None)
     if func is None:
         parser.print_help()
