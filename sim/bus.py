@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -45,24 +45,24 @@ class SimBusError(SmhwError):
     """A simulated bus that cannot exist (mixed protocols, duplicate IDs, ...)."""
 
 
-@dataclass
 class _Burst:
     """Bytes a servo put on the wire: byte i has fully arrived at ``start + (i + 1) * bt``."""
 
-    start: float
-    data: bytes
-    bt: float
-    taken: int = 0
+    __slots__ = ("bt", "data", "end", "size", "start", "taken")
 
-    @property
-    def end(self) -> float:
-        return self.start + len(self.data) * self.bt
+    def __init__(self, start: float, data: bytes, bt: float) -> None:
+        self.start = start
+        self.data = data
+        self.bt = bt
+        self.taken = 0
+        self.size = len(data)
+        self.end = start + self.size * bt
 
     def arrived(self, t: float) -> int:
         """How many bytes (from the beginning) have arrived by ``t``."""
         if t >= self.end:
-            return len(self.data)
-        return max(0, min(len(self.data), math.floor((t - self.start) / self.bt + 1e-9)))
+            return self.size
+        return max(0, min(self.size, math.floor((t - self.start) / self.bt + 1e-9)))
 
     def time_of(self, i: int) -> float:
         """Arrival time of byte ``i`` (0-based)."""
@@ -119,6 +119,7 @@ class SimBus:
         self._last_host_byte = -math.inf
         self._wire_free = 0.0
         self._rx: deque[_Burst] = deque()
+        self._heard: tuple[int, float, float, float, tuple[SimServo, ...], dict[int, SimServo]] | None = None
         self.stats = BusStats()
         now = self.clock.now()
         for s in self.servos:
@@ -225,9 +226,39 @@ class SimBus:
 
     def listeners(self, t: float) -> list[SimServo]:
         """Servos that hear the host at time ``t`` (plugged, booted, at the host's baud)."""
+        return list(self._hearing(t)[0])
+
+    def by_id(self, t: float) -> Mapping[int, SimServo]:
+        """:meth:`listeners` by their ID (shared: do not change it)."""
+        return self._hearing(t)[1]
+
+    def _hearing(self, t: float) -> tuple[tuple[SimServo, ...], dict[int, SimServo]]:
+        """The listeners at ``t`` and the same by ID, kept while no servo's ID, baud rate, power
+        or plug changes (:attr:`SimServo.roster_epoch`), the host's baud stays and ``t`` crosses
+        no servo's end of boot."""
+        cached = self._heard
+        if (
+            cached is not None
+            and cached[0] == SimServo.roster_epoch
+            and cached[1] == self._baudrate
+            and cached[2] <= t < cached[3]
+        ):
+            return cached[4], cached[5]
         host = self._baudrate
         tolerance = BAUD_TOLERANCE * host
-        return [s for s in self.servos if s.available(t) and abs(s.baudrate - host) <= tolerance]
+        heard: list[SimServo] = []
+        since, until = -math.inf, math.inf  # the span of t with the same servos booted
+        for s in self.servos:
+            if s.plugged and abs(s.baudrate - host) <= tolerance:
+                if t >= s.ready_at:
+                    heard.append(s)
+                    since = max(since, s.ready_at)
+                else:
+                    until = min(until, s.ready_at)
+        found = tuple(heard)
+        ids = {s.id: s for s in found}
+        self._heard = (SimServo.roster_epoch, host, since, until, found, ids)
+        return found, ids
 
     # -- the host's side of the wire ----------------------------------------------------------
     def transmit(self, data: bytes, t: float) -> None:
@@ -260,8 +291,11 @@ class SimBus:
         self._schedule(replies, t)
 
     def _schedule(self, replies: Sequence[Reply], t: float) -> None:
+        if not replies:
+            return
         bt = self.byte_time
         prev = t
+        stats = self.stats
         for reply in replies:
             start = max(prev + reply.delay, self._wire_free)
             data = reply.data
@@ -279,12 +313,12 @@ class SimBus:
             burst = _Burst(start, data, bt)
             self._push(burst)
             prev = burst.end
-            self.stats.replies += 1
+            stats.replies += 1
 
     def _push(self, burst: _Burst) -> None:
         self._rx.append(burst)
         self._wire_free = max(self._wire_free, burst.end)
-        self.stats.servo_bytes += len(burst.data)
+        self.stats.servo_bytes += burst.size
 
     # -- what the host receives ---------------------------------------------------------------
     def arrival_of(self, n: int) -> float | None:
@@ -293,7 +327,7 @@ class SimBus:
             return -math.inf
         left = n
         for b in self._rx:
-            have = len(b.data) - b.taken
+            have = b.size - b.taken
             if left <= have:
                 return b.time_of(b.taken + left - 1)
             left -= have
@@ -321,16 +355,19 @@ class SimBus:
 
     def take(self, t: float, limit: int | None = None) -> bytes:
         """Remove and return up to ``limit`` bytes that have arrived by ``t``."""
+        rx = self._rx
+        if not rx:
+            return b""
         out = bytearray()
-        while self._rx and (limit is None or len(out) < limit):
-            b = self._rx[0]
+        while rx and (limit is None or len(out) < limit):
+            b = rx[0]
             got = b.arrived(t)
             want = got - b.taken if limit is None else min(got - b.taken, limit - len(out))
             if want > 0:
                 out += b.data[b.taken : b.taken + want]
                 b.taken += want
-            if b.taken >= len(b.data):
-                self._rx.popleft()
+            if b.taken >= b.size:
+                rx.popleft()
                 continue
             break
         return bytes(out)

@@ -7,9 +7,8 @@ and error codes. Parsing and encoding are the device halves of :mod:`smhw.protoc
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
-from typing import TYPE_CHECKING, Protocol
+from collections.abc import Callable, Mapping, Sequence
+from typing import TYPE_CHECKING, NamedTuple, Protocol
 
 from smhw.protocol import ProtocolError, dxl1, dxl2, feetech
 from smhw.protocol.packets import CorruptPacket, InstructionPacket
@@ -19,8 +18,7 @@ if TYPE_CHECKING:
     from smhw.sim.bus import SimBus
 
 
-@dataclass(frozen=True)
-class Reply:
+class Reply(NamedTuple):
     """Bytes one servo sends, ``delay`` seconds after the previous reply (or the instruction) ends."""
 
     servo_id: int
@@ -63,8 +61,8 @@ def _addressed(bus: SimBus, packet_id: int, t: float, broadcast: int) -> list[Si
     return [s for s in bus.listeners(t) if packet_id in (broadcast, s.id)]
 
 
-def _by_id(bus: SimBus, t: float) -> dict[int, SimServo]:
-    return {s.id: s for s in bus.listeners(t)}
+def _by_id(bus: SimBus, t: float) -> Mapping[int, SimServo]:
+    return bus.by_id(t)
 
 
 # -- Dynamixel Protocol 2.0 -----------------------------------------------------------------------
@@ -256,8 +254,9 @@ class Dxl2Device:
             if inst == I2.SYNC_WRITE:
                 address, _, items = dxl2.parse_sync_write(params)
                 for sid, data in items:
-                    if sid in servos:
-                        servos[sid].write(address, data, t)
+                    s = servos.get(sid)
+                    if s is not None:
+                        s.write(address, data, t)
                 return []
             if inst == I2.BULK_WRITE:
                 for sid, address, data in dxl2.parse_bulk_write(params):
@@ -286,24 +285,28 @@ class Dxl2Device:
         return replies
 
     def _fast_reads(
-        self, servos: dict[int, SimServo], reads: list[tuple[int, int, int]], t: float
+        self, servos: Mapping[int, SimServo], reads: list[tuple[int, int, int]], t: float
     ) -> list[Reply]:
         """One combined status packet; each servo appends its segment with the running CRC."""
         header = dxl2.fast_status_header([length for _, _, length in reads])
         crc = dxl2.crc16(header)
         replies: list[Reply] = []
+        segment_of = dxl2.fast_segment
         for sid, address, length in reads:
             s = servos.get(sid)
-            if s is None or s.status_return_level < 1:
+            if s is None:
+                continue
+            d = s._derived or s._derive()
+            if d.status_return_level < 1:
                 continue
             data = s.read(address, length, t)
             error = s.status_error()
             if isinstance(data, Refusal):
                 error |= _REFUSAL_P2[data]
                 data = bytes(length)
-            segment, crc = dxl2.fast_segment(crc, error, sid, data)
+            segment, crc = segment_of(crc, error, sid, data)
             if not replies:
-                replies.append(Reply(sid, header + segment, s.return_delay))
+                replies.append(Reply(sid, header + segment, d.return_delay))
             else:
                 replies.append(Reply(sid, segment, 0.0))
         return replies

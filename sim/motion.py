@@ -51,10 +51,13 @@ def profile(d: float, v0: float, vmax: float, amax: float) -> list[tuple[float, 
         segs.append(((v0 - vmax) / amax, -amax))
         d -= (v0 * v0 - vmax * vmax) / (2 * amax)
         v0 = vmax
-    peak = min(vmax, math.sqrt(max(0.0, amax * d + v0 * v0 / 2)))
-    cruise = max(0.0, d - (peak * peak - v0 * v0) / (2 * amax) - peak * peak / (2 * amax))
+    # min(vmax, sqrt(max(0, ...))) and max(0, ...) written out: the same values, fewer calls
+    reach = amax * d + v0 * v0 / 2
+    peak = math.sqrt(reach if reach > 0.0 else 0.0)
+    peak = peak if peak < vmax else vmax
+    cruise = d - (peak * peak - v0 * v0) / (2 * amax) - peak * peak / (2 * amax)
     segs.append(((peak - v0) / amax, amax))
-    if cruise > 0 and peak > 0:
+    if cruise > 0.0 and peak > 0:
         segs.append((cruise / peak, 0.0))
     segs.append((peak / amax, -amax))
     return [(t, a) for t, a in segs if t > 1e-12]
@@ -86,12 +89,14 @@ class Follower:
         segments = []
         t, p, v = 0.0, self.pos, self.vel
         peak = abs(v)
-        for duration, a in profile(target - self.pos, self.vel, vmax, amax):
+        for duration, a in profile(target - p, v, vmax, amax):
             segments.append((t, p, v, a, duration))
             t += duration
             p += v * duration + 0.5 * a * duration * duration
             v += a * duration
-            peak = max(peak, abs(v))  # velocity is linear within a segment: extremes at the ends
+            speed = abs(v)  # velocity is linear within a segment: extremes at the ends
+            if speed > peak:
+                peak = speed
         self.target = target
         self.peak = peak
         self._segments = segments

@@ -21,6 +21,7 @@ import enum
 import math
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
+from typing import ClassVar
 
 from smhw.protocol.fields import pack_raw, unpack_raw
 from smhw.servos import Register, ServoModel
@@ -38,6 +39,18 @@ AMBIENT = 25.0
 
 REST_STEP = 0.05
 """Step (s) of the physics and the monitors while nothing moves (heat still flows)."""
+
+FULL_SPEED_TIME = 0.02
+"""Seconds the shaft takes from rest to its top speed at the physical acceleration limit."""
+
+# the physics constants, bound here for the step loop of SimServo.advance
+_STEP, _FULL_LOAD_ERROR, _FRICTION, _VISCOUS = (
+    motion.STEP,
+    motion.FULL_LOAD_ERROR,
+    motion.FRICTION,
+    motion.VISCOUS,
+)
+_THERMAL_RISE, _THERMAL_TAU = motion.THERMAL_RISE, motion.THERMAL_TAU
 
 
 Live = tuple[Callable[[], int], bool]
@@ -57,6 +70,8 @@ class Derived:
         "id",
         "mode",
         "overload_time",
+        "position_max",
+        "position_min",
         "profile_acceleration",
         "profile_amax",
         "profile_velocity",
@@ -97,6 +112,8 @@ class Derived:
     profile_vmax: float
     profile_amax: float
     """Velocity-based profile bounds in ticks/s and ticks/s² (Profile Velocity/Acceleration)."""
+    position_min: int
+    position_max: int
 
 
 class Refusal(enum.Enum):
@@ -117,8 +134,6 @@ class Layout:
     size: int
     reg_at: tuple[Register | None, ...]
     codecs: Mapping[str, Codec]
-    whole: Mapping[tuple[int, int], Register]
-    """``(address, size)`` of each register: a write of exactly one whole register."""
 
 
 @dataclass(frozen=True)
@@ -156,8 +171,7 @@ def layout(model: ServoModel) -> Layout:
         plain = reg.sign != "sign_magnitude" and (model.byteorder == "little" or reg.size == 1)
         signed = (reg.sign == "twos") if plain and reg.size in (1, 2, 4) else None
         codecs[reg.name] = Codec(reg, reg.address, reg.address + reg.size, signed, lo, hi)
-    whole = {(r.address, r.size): r for r in model.registers.values()}
-    made = _LAYOUTS[model.name] = Layout(size, tuple(reg_at), codecs, whole)
+    made = _LAYOUTS[model.name] = Layout(size, tuple(reg_at), codecs)
     return made
 
 
@@ -168,6 +182,10 @@ class SimServo:
     overrides control-table values (signed, by name) as if they had been configured earlier and,
     for EEPROM items, saved; ``voltage`` is the supply (default: the model's nominal voltage).
     """
+
+    roster_epoch: ClassVar[int] = 0
+    """Counts the changes to any servo's ID, baud rate, power (boot time) or plug: a bus's
+    cache of the servos that hear it is valid while this has not changed."""
 
     def __init__(
         self,
@@ -202,6 +220,12 @@ class SimServo:
         self._live_in: dict[tuple[int, int], tuple[str, ...]] = {}
         self._indirect = self._indirect_map()
         self._indirect_span = (min(self._indirect), max(self._indirect) + 1) if self._indirect else (0, 0)
+        lo, hi = self._indirect_span
+        self._plain = {
+            (c.start, c.stop - c.start): c for c in self._codecs.values() if c.start >= hi or c.stop <= lo
+        }
+        """Each register outside the indirect data, by (address, size): a read or write of
+        exactly it touches plain memory."""
         self.actual = float(model.position_center if position is None else position)
         self.shaft_velocity = 0.0
         self.follower = motion.Follower(self.actual)
@@ -260,7 +284,12 @@ class SimServo:
         decoded-value cache and the derived values), so :meth:`get` can answer from the cache."""
         self._put(self._codecs[reg.name], value)
         if reg.name in self._derived_from:
-            self._derived = None
+            self._underive()
+
+    def _underive(self) -> None:
+        """Drop the derived values (the registers they came from changed)."""
+        self._derived = None
+        SimServo.roster_epoch += 1  # the ID or the baud rate may have changed
 
     def _put(self, codec: Codec, value: int) -> None:
         """:meth:`_store` for present-state registers, which the derived values never read."""
@@ -297,7 +326,7 @@ class SimServo:
     def _factory_defaults(self) -> None:
         self.mem[:] = bytes(len(self.mem))
         self._values.clear()
-        self._derived = None
+        self._underive()
         for reg in self.model.registers.values():
             default = reg.default
             if default is None and reg.name.startswith("indirect_address_"):
@@ -380,8 +409,8 @@ class SimServo:
 
     @property
     def top_acceleration(self) -> float:
-        """Physical acceleration limit (ticks/s²): full speed in 20 ms."""
-        return self.top_speed / 0.02
+        """Physical acceleration limit (ticks/s²): full speed in :data:`FULL_SPEED_TIME`."""
+        return self.top_speed / FULL_SPEED_TIME
 
     @property
     def present_position(self) -> int:
@@ -409,7 +438,7 @@ class SimServo:
             if reg.area == "EEPROM":
                 self.mem[reg.address : reg.address + reg.size] = keep[reg.address : reg.address + reg.size]
         self._values.clear()
-        self._derived = None
+        self._underive()
         self.latched = 0
         self.live = 0
         self._overload_for = 0.0
@@ -433,10 +462,12 @@ class SimServo:
     def unplug(self, t: float) -> None:
         self.advance(t)
         self.plugged = False
+        SimServo.roster_epoch += 1
 
     def plug(self, t: float) -> None:
         self.t = max(self.t, t)
         self.plugged = True
+        SimServo.roster_epoch += 1
         self.power_on(t)
 
     def factory_reset(self, option: int, t: float) -> None:
@@ -467,7 +498,11 @@ class SimServo:
         if length > 0 and address >= 0 and end <= self._size and (address >= hi or end <= lo):
             # plain memory, the usual read (what _targets gives as a range)
             if len(self._fresh) != len(self._live):
-                self.refresh(address, length)
+                names = self._live_in.get((address, length))
+                if names is None:
+                    names = self._live_overlapping(address, length)
+                if names:
+                    self._publish(names)
             return bytes(self.mem[address:end])
         targets = self._targets(address, length)
         if targets is None or length == 0:
@@ -482,14 +517,13 @@ class SimServo:
 
     def check_write(self, address: int, data: bytes) -> Refusal | dict[str, int]:
         """Validate a write without applying it: the new values by register name, or a refusal."""
-        n = len(data)
-        reg = self._layout.whole.get((address, n))
-        lo, hi = self._indirect_span
-        if reg is not None and (address >= hi or address + n <= lo):
+        codec = self._plain.get((address, len(data)))
+        if codec is not None:
             # exactly one whole register in plain memory, the usual write: no staging needed
+            reg = codec.reg
             if not reg.writable:
                 return Refusal.ACCESS
-            signed = self._codecs[reg.name].signed
+            signed = codec.signed
             if signed is None:
                 value = reg.from_raw(unpack_raw(bytes(data), self.model.byteorder))
             else:
@@ -524,6 +558,33 @@ class SimServo:
     def write(self, address: int, data: bytes, t: float) -> Refusal | None:
         """A WRITE as the firmware does it: all or nothing."""
         self.advance(t)
+        codec = self._plain.get((address, len(data)))
+        if codec is not None:
+            # :meth:`check_write` and :meth:`apply` for one whole register, the usual write
+            reg = codec.reg
+            if not reg.writable:
+                return Refusal.ACCESS
+            name = reg.name
+            signed = codec.signed
+            if signed is None:
+                value = reg.from_raw(unpack_raw(bytes(data), self.model.byteorder))
+            else:
+                value = int.from_bytes(data, "little", signed=signed)
+            refusal = self._validate(reg, value, {name: value})
+            if refusal is not None:
+                return refusal
+            old = self._values.get(name)
+            if old is None:
+                old = self.get(name)
+            self._put(codec, value)
+            if name in self._derived_from:
+                self._underive()
+            if reg.area == "EEPROM" and self._persist_eeprom():
+                span = slice(reg.address, reg.address + reg.size)
+                self.image[span] = self.mem[span]
+            self._on_write(name, old, value)
+            self._fresh.clear()
+            return None
         checked = self.check_write(address, data)
         if isinstance(checked, Refusal):
             return checked
@@ -606,23 +667,29 @@ class SimServo:
         voltage, top = self._top_speed_at
         if voltage != self.supply_voltage:
             top = self.top_speed
-        top_floor = max(top, 1e-9)
-        voltage_bit, heat_bit, overload_bit = self._ERROR_BITS
+        top_floor = 1e-9 if top < 1e-9 else top  # max(top, 1e-9)
         f = self.follower
         # the state the steps update, in locals (written back at the end)
-        now, actual, velocity, output = self.t, self.actual, self.shaft_velocity, self.output
-        temperature, overload_for, live = self.temperature, self._overload_for, self.live
-        held, ready_at, ambient, supply = self.held, self.ready_at, self.ambient, self.supply_voltage
+        now, actual, velocity, output, temperature = (
+            self.t,
+            self.actual,
+            self.shaft_velocity,
+            self.output,
+            self.temperature,
+        )
         while remaining > 1e-12:
             torque = d.torque
-            booted = now >= ready_at
+            booted = now >= self.ready_at
             short = False
             if torque:
                 on_profile = abs(f.pos - actual) < 1e-9
-                settled = not f.active and not velocity_mode and (held or on_profile) and velocity == 0.0
-                tracking = not velocity_mode and not held and f.peak <= top and on_profile and booted
-                short = not settled and not tracking
-            step = motion.STEP if short else REST_STEP
+                held = self.held
+                if not (
+                    not velocity_mode and not held and f.peak <= top and on_profile and booted
+                ):  # tracking
+                    settled = not f.active and not velocity_mode and (held or on_profile) and velocity == 0.0
+                    short = not settled
+            step = _STEP if short else REST_STEP
             dt = step if step < remaining else remaining
             # physics: the trajectory point, the shaft, the motor output
             if not torque or not booted:
@@ -633,7 +700,7 @@ class SimServo:
                     self._track_velocity(dt)
                 else:
                     f.step(dt)
-                if held:
+                if self.held:
                     velocity = 0.0
                 else:
                     gap = f.pos - actual
@@ -646,32 +713,31 @@ class SimServo:
                         actual = f.pos
                         velocity = f.vel
                 # motion.output_fraction
-                u = (f.pos - actual) / motion.FULL_LOAD_ERROR
+                u = (f.pos - actual) / _FULL_LOAD_ERROR
                 if velocity:
                     ratio = abs(velocity) / top_floor
-                    drag = motion.FRICTION + motion.VISCOUS * (ratio if ratio < 1.0 else 1.0)
-                    u += math.copysign(drag, velocity)
+                    u += math.copysign(_FRICTION + _VISCOUS * (ratio if ratio < 1.0 else 1.0), velocity)
                 u = u if u < 1.0 else 1.0
                 output = u if u > -1.0 else -1.0
             # heat (motion.heat) and overload timing
-            steady = ambient + motion.THERMAL_RISE * output * output
-            temperature = steady + (temperature - steady) * math.exp(-dt / motion.THERMAL_TAU)
-            if abs(output) >= 0.99:
-                overload_for += dt
+            steady = self.ambient + _THERMAL_RISE * output * output
+            temperature = steady + (temperature - steady) * math.exp(-dt / _THERMAL_TAU)
+            if output >= 0.99 or output <= -0.99:  # abs(output) >= 0.99
+                self._overload_for += dt
             else:
-                overload_for = 0.0
+                self._overload_for = 0.0
             # errors and protective shutdown
             live = 0
-            if not d.voltage_min <= supply <= d.voltage_max:
-                live |= voltage_bit
+            if not d.voltage_min <= self.supply_voltage <= d.voltage_max:
+                live = self._ERROR_BITS[0]
             if temperature > d.temperature_limit:
-                live |= heat_bit
-            if overload_for >= d.overload_time:
-                live |= overload_bit
-            shutdown = live & d.shutdown
-            if shutdown & ~self.latched:
+                live |= self._ERROR_BITS[1]
+            if self._overload_for >= d.overload_time:
+                live |= self._ERROR_BITS[2]
+            self.live = live
+            if live & d.shutdown & ~self.latched:
                 self.actual = actual
-                self._shut_down(shutdown)
+                self._shut_down(live & d.shutdown)
                 output = 0.0
                 d = self._derived or self._derive()
             elif (
@@ -688,8 +754,12 @@ class SimServo:
                 break  # a fixed point: the steps left would repeat this one exactly
             now += dt
             remaining -= dt
-        self.actual, self.shaft_velocity, self.output = actual, velocity, output
-        self.temperature, self._overload_for, self.live = temperature, overload_for, live
+        self.actual, self.shaft_velocity, self.output, self.temperature = (
+            actual,
+            velocity,
+            output,
+            temperature,
+        )
         self.t = t
         self._fresh.clear()
 
@@ -712,11 +782,16 @@ class SimServo:
             return
         names = self._live_in.get((address, length))
         if names is None:
-            spans = ((n, self.model.registers[n]) for n in self._live)
-            end = address + length
-            names = tuple(n for n, r in spans if r.address < end and address < r.address + r.size)
-            self._live_in[(address, length)] = names
+            names = self._live_overlapping(address, length)
         self._publish(names)
+
+    def _live_overlapping(self, address: int, length: int) -> tuple[str, ...]:
+        """The live registers that overlap ``length`` bytes at ``address`` (remembered)."""
+        spans = ((n, self.model.registers[n]) for n in self._live)
+        end = address + length
+        names = tuple(n for n, r in spans if r.address < end and address < r.address + r.size)
+        self._live_in[(address, length)] = names
+        return names
 
     def _touch(self) -> None:
         """The physics or the firmware state changed: every live register must be recomputed."""
@@ -875,6 +950,7 @@ class XServo(SimServo):
         d.velocity_limit = get("velocity_limit") * vel_unit * ticks
         d.profile_vmax = pv * vel_unit * ticks
         d.profile_amax = pa * acc_unit * ticks if pa else math.inf
+        d.position_min, d.position_max = get("min_position_limit"), get("max_position_limit")
 
     def _reset_turns(self) -> None:
         res = self.model.ticks_per_turn
@@ -887,52 +963,66 @@ class XServo(SimServo):
 
     # writes ----------------------------------------------------------------------------------
     def _validate(self, reg: Register, value: int, values: Mapping[str, int]) -> Refusal | None:
-        def now(name: str) -> int:
-            value = values.get(name)
-            return self.get(name) if value is None else value
-
+        # registers are checked against each other as they will be after the write: ``values``
+        # (the registers this write changes) first, the memory otherwise
+        name, get = reg.name, self.get
+        if name == "goal_position" and len(values) == 1 and reg.area == "RAM" and reg.bounded_by is None:
+            # the usual write, Goal Position alone: the other registers are as derived
+            if (reg.min is not None and value < reg.min) or (reg.max is not None and value > reg.max):
+                return Refusal.RANGE
+            d = self._derived or self._derive()
+            if d.mode in POSITION_MODES and not d.position_min <= value <= d.position_max:
+                return Refusal.LIMIT
+            return None
         if reg.area == "EEPROM" and self.torque_on:
             return Refusal.ACCESS
-        if reg.name.startswith("indirect_address_"):
+        if name.startswith("indirect_address_"):
             if not 64 <= value < self._layout.size:
                 return Refusal.RANGE
             return None
         if (reg.min is not None and value < reg.min) or (reg.max is not None and value > reg.max):
             return Refusal.RANGE
-        if reg.name == "operating_mode":
+        if name == "operating_mode":
             from smhw.servos.dynamixel_x import OPERATING_MODES
 
             if value not in OPERATING_MODES.get(self.model.name, (value,)):
                 return Refusal.RANGE
-        if reg.bounded_by is not None and abs(value) > now(reg.bounded_by):
-            return Refusal.LIMIT
-        if (
-            reg.name == "goal_position"
-            and now("operating_mode") in POSITION_MODES
-            and not now("min_position_limit") <= value <= now("max_position_limit")
-        ):
-            return Refusal.LIMIT
-        if (
-            reg.name == "profile_acceleration"
-            and now("drive_mode") & 0x04  # time-based profile
-            and value > now("profile_velocity") // 2
-        ):
-            return Refusal.LIMIT
-        if reg.name == "torque_enable" and value and self.latched:
+        bounded = reg.bounded_by
+        if bounded is not None:
+            bound = values.get(bounded)
+            if abs(value) > (get(bounded) if bound is None else bound):
+                return Refusal.LIMIT
+        if name == "goal_position":
+            mode = values.get("operating_mode")
+            if (get("operating_mode") if mode is None else mode) in POSITION_MODES:
+                lo, hi = values.get("min_position_limit"), values.get("max_position_limit")
+                if not (
+                    (get("min_position_limit") if lo is None else lo)
+                    <= value
+                    <= (get("max_position_limit") if hi is None else hi)
+                ):
+                    return Refusal.LIMIT
+        elif name == "profile_acceleration":
+            drive, pv = values.get("drive_mode"), values.get("profile_velocity")
+            drive = get("drive_mode") if drive is None else drive
+            pv = get("profile_velocity") if pv is None else pv
+            if drive & 0x04 and value > pv // 2:  # time-based profile
+                return Refusal.LIMIT
+        elif name == "torque_enable" and value and self.latched:
             return Refusal.FAIL
         return None
 
     def _on_write(self, name: str, old: int, new: int) -> None:
-        if name == "torque_enable" and new and not old:
-            if self.mode in POSITION_MODES:
-                self._reset_turns()
-            self.follower.reset(self.actual)
-            self._plan(self.get("goal_position"))
-        elif name == "goal_position":
+        if name == "goal_position":
             if not self.torque_on and self.get("drive_mode") & 0x08 and not self.latched:
                 self._set("torque_enable", 1)
                 self.follower.reset(self.actual)
             self._plan(new)
+        elif name == "torque_enable" and new and not old:
+            if self.mode in POSITION_MODES:
+                self._reset_turns()
+            self.follower.reset(self.actual)
+            self._plan(self.get("goal_position"))
         elif name == "operating_mode" and new != old:
             self._set("profile_velocity", 0)
             self._set("profile_acceleration", 0)
@@ -952,7 +1042,10 @@ class XServo(SimServo):
         d = self._derived or self._derive()
         target = (goal - d.homing - self._turns) * d.direction
         pv, pa = d.profile_velocity, d.profile_acceleration
-        top = self.top_speed
+        voltage, speed = self._top_speed_at
+        if voltage != self.supply_voltage:
+            speed = self.top_speed
+        top = speed
         limit = d.velocity_limit
         if limit > 0:
             top = min(top, limit)
@@ -967,7 +1060,7 @@ class XServo(SimServo):
         else:
             vmax = d.profile_vmax if pv else top
             amax = d.profile_amax
-        f.plan(target, min(vmax, top), min(amax, self.top_acceleration))
+        f.plan(target, min(vmax, top), min(amax, speed / FULL_SPEED_TIME))  # the top acceleration
 
     def _velocity_mode(self) -> bool:
         return self.get("operating_mode") in (VELOCITY_MODE, 0, 16)

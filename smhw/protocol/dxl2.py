@@ -224,8 +224,18 @@ class PacketFramer:
 
     def feed(self, data: bytes) -> list[Frame]:
         buf = self._buf
+        n = len(data)
+        if not buf and n >= 7 and data[0] == 0xFF and data[1] == 0xFF and data[2] == 0xFD and data[3] == 0:
+            # the usual chunk: exactly one whole packet with a good CRC (what the loop below
+            # would find, with nothing left over)
+            length = data[5] | (data[6] << 8)
+            if n == 7 + length and self._min_len <= length <= MAX_PACKET_LEN:
+                raw = bytes(data)
+                if crc16(raw[:-2]) == (raw[-2] | (raw[-1] << 8)):
+                    self.position += n
+                    return [Frame(raw, True, self.position)]
         buf += data
-        self.position += len(data)
+        self.position += n
         frames: list[Frame] = []
         while True:
             start = buf.find(b"\xff\xff\xfd")
@@ -495,11 +505,12 @@ class InstructionParser:
     def feed(self, data: bytes) -> list[InstructionPacket | CorruptPacket]:
         out: list[InstructionPacket | CorruptPacket] = []
         for frame in self._framer.feed(data):
+            raw = frame.raw  # raw[4] is the ID, raw[7] the INST byte, raw[7:-2] the body
             if not frame.crc_ok:
-                out.append(CorruptPacket(frame.id, frame.raw, "CRC mismatch", frame.end))
-            elif frame.code != STATUS:
-                body = unstuff(frame.wire_body)
-                out.append(InstructionPacket(frame.id, body[0], bytes(body[1:]), frame.end))
+                out.append(CorruptPacket(raw[4], raw, "CRC mismatch", frame.end))
+            elif raw[7] != STATUS:
+                body = unstuff(raw[7:-2])
+                out.append(InstructionPacket(raw[4], body[0], body[1:], frame.end))
         return out
 
 
@@ -522,8 +533,9 @@ def fast_segment(crc_before: int, error: int, servo_id: int, data: bytes) -> tup
     """
     seg = bytes((error & 0xFF, servo_id)) + bytes(data)
     crc = crc16(seg, crc_before)
-    crc_bytes = bytes((crc & 0xFF, crc >> 8))
-    return seg + crc_bytes, crc16(crc_bytes, crc)
+    # the CRC continued over its own two bytes, low byte first: one step of _CRC_WORDS
+    after = (_CRC_WORDS or _crc_words())[crc ^ (((crc & 0xFF) << 8) | (crc >> 8))]
+    return seg + bytes((crc & 0xFF, crc >> 8)), after
 
 
 def encode_fast_status(segments: Sequence[tuple[int, int, bytes]]) -> bytes:
