@@ -538,10 +538,10 @@ class SimServo:
         staged = dict(zip(targets, data, strict=True))
         regs: dict[str, Register] = {}
         for a in targets:
-            reg = reg_at[a]
-            if reg is None or not reg.writable:
+            at = reg_at[a]
+            if at is None or not at.writable:
                 return Refusal.ACCESS
-            regs[reg.name] = reg
+            regs[at.name] = at
         values: dict[str, int] = {}
         for name, reg in regs.items():
             span = range(reg.address, reg.address + reg.size)
