@@ -302,7 +302,7 @@ class SimBus:
             if self.faults:
                 m = self.faults.mangle(reply.servo_id, data)
                 if m.applied:
-                    self.stats.faults += 1
+                    stats.faults += 1
                 if m.dropped:
                     continue
                 start += m.delay
@@ -310,9 +310,12 @@ class SimBus:
                     self._push(_Burst(start, m.noise, bt))
                     start += len(m.noise) * bt
                 data = m.data
-            burst = _Burst(start, data, bt)
-            self._push(burst)
+            burst = _Burst(start, data, bt)  # _push, inline
+            self._rx.append(burst)
             prev = burst.end
+            if prev > self._wire_free:
+                self._wire_free = prev
+            stats.servo_bytes += burst.size
             stats.replies += 1
 
     def _push(self, burst: _Burst) -> None:
@@ -361,7 +364,7 @@ class SimBus:
         out = bytearray()
         while rx and (limit is None or len(out) < limit):
             b = rx[0]
-            got = b.arrived(t)
+            got = b.size if t >= b.end else b.arrived(t)
             want = got - b.taken if limit is None else min(got - b.taken, limit - len(out))
             if want > 0:
                 out += b.data[b.taken : b.taken + want]

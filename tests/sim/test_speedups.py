@@ -1,0 +1,164 @@
+"""The simulator's caches and shortcuts answer as the plain computation would.
+
+The derived register values (:class:`smhw.sim.servo.Derived`) are kept until a register they come
+from is written; the step loop stops at an exact fixed point; the CRC goes two bytes per step;
+the bus remembers which servos hear it. Each is held here to the long way round;
+``test_golden_traces.py`` holds the whole simulator to the bytes it gave before these existed.
+"""
+
+from __future__ import annotations
+
+import random
+from typing import Any
+
+import pytest
+
+from smhw.protocol import dxl2
+from smhw.servos import get_model
+from smhw.sim import SimServo, make_servo, motion, sim_bus
+from smhw.sim.servo import REST_STEP, Derived
+
+MODELS = ["xl430-w250", "xl330-m288", "xm430-w350", "ax-12a", "sts3215", "scs0009"]
+
+
+def derived_fields(d: Derived) -> dict[str, Any]:
+    return {name: getattr(d, name) for name in Derived.__slots__ if hasattr(d, name)}
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_present_state_registers_never_feed_the_derived_values(model: str) -> None:
+    """Publishing Present Position and the like keeps the derived values valid."""
+    servo = make_servo(get_model(model), 1)
+    servo._derive()
+    assert servo._derived_from, "the derived values come from some registers"
+    assert not servo._derived_from & set(servo._live)
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_derived_values_always_equal_a_fresh_derivation(model: str) -> None:
+    """After any write the host can make, the kept values are those the registers give now."""
+    rng = random.Random(model)
+    servo = make_servo(get_model(model), 1)
+    writable = [r for r in servo.model.registers.values() if r.writable and not r.name.startswith("indirect")]
+    t = 0.0
+    for _ in range(600):
+        reg = rng.choice(writable)
+        lo = reg.min if reg.min is not None else 0
+        hi = reg.max if reg.max is not None else (1 << (8 * reg.size - 1)) - 1
+        value = rng.randint(lo, hi) if rng.random() < 0.9 else rng.choice([0, 1])
+        t += rng.choice([0.0, 0.001, 0.02, 0.3])
+        servo.advance(t)
+        checked = servo.check_write(reg.address, reg.to_raw(value).to_bytes(reg.size, "little"))
+        if isinstance(checked, dict):
+            servo.apply(checked)
+        kept = derived_fields(servo._derived or servo._derive())
+        servo._derived = None
+        assert derived_fields(servo._derive()) == kept, reg.name
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_a_servo_at_rest_at_ambient_costs_one_step_however_long_it_idles(model: str) -> None:
+    """Torque off, booted, at the ambient temperature: the first step changes nothing, so the
+    loop ends there; the state is what every further step would have left."""
+    servo = make_servo(get_model(model), 1)
+    servo.advance(1.0)  # booted
+    resets = 0
+    reset = servo.follower.reset
+
+    def counting_reset(pos: float) -> None:
+        nonlocal resets
+        resets += 1
+        reset(pos)
+
+    servo.follower.reset = counting_reset  # type: ignore[method-assign]
+    before = (servo.actual, servo.temperature, servo.output, servo.live, bytes(servo.mem))
+    servo.advance(3601.0)
+    servo.refresh()
+    assert resets == 1
+    assert servo.t == 3601.0
+    after = (servo.actual, servo.temperature, servo.output, servo.live, bytes(servo.mem))
+    assert after[:4] == before[:4]
+    tick = servo.model.registers.get("realtime_tick")
+    if tick is not None:  # the one register that moves with time alone
+        assert after[4][: tick.address] == before[4][: tick.address]
+    else:
+        assert after[4] == before[4]
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_a_warm_servo_cools_step_by_step(model: str) -> None:
+    """Above the ambient temperature nothing is skipped: 20 rest steps of heat, one by one."""
+    servo = make_servo(get_model(model), 1)
+    servo.advance(1.0)
+    servo.temperature = 60.0
+    servo.advance(2.0)
+    expected = 60.0
+    for _ in range(round(1.0 / REST_STEP)):
+        expected = motion.heat(expected, servo.ambient, 0.0, REST_STEP)
+    assert servo.temperature == pytest.approx(expected, rel=0, abs=1e-12)
+
+
+def crc16_bitwise(data: bytes | bytearray | list[int], crc: int = 0) -> int:
+    """CRC-16/UMTS the slow way: poly 0x8005, MSB first, one bit at a time."""
+    for byte in data:
+        crc ^= (byte & 0xFF) << 8
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x8005) if crc & 0x8000 else (crc << 1)
+            crc &= 0xFFFF
+    return crc
+
+
+def test_crc16_two_bytes_per_step_equals_the_bitwise_crc() -> None:
+    rng = random.Random(16)
+    for n in [*range(40), 255, 1024]:
+        for _ in range(20):
+            data = bytes(rng.randrange(256) for _ in range(n))
+            start = rng.randrange(65536)
+            want = crc16_bitwise(data, start)
+            assert dxl2.crc16(data, start) == want
+            assert dxl2.crc16(bytearray(data), start) == want
+            assert dxl2.crc16(list(data), start) == want
+
+
+def test_fast_segment_crc_equals_the_crc_over_its_bytes() -> None:
+    rng = random.Random(17)
+    crc = dxl2.crc16(dxl2.fast_status_header([4, 4]))
+    for _ in range(200):
+        data = bytes(rng.randrange(256) for _ in range(rng.randrange(1, 9)))
+        segment, after = dxl2.fast_segment(crc, rng.randrange(256), rng.randrange(253), data)
+        assert after == crc16_bitwise(segment, crc)
+        crc = after
+
+
+def test_the_bus_hears_servos_that_change_id_baud_power_or_plug() -> None:
+    """The bus's memory of who hears it follows every change that matters."""
+    bus = sim_bus(dict.fromkeys((1, 2, 3), "xl430-w250"), baudrate=1_000_000, return_delay=0)
+
+    def heard() -> list[int]:
+        return sorted(bus.by_id(bus.clock.now()))
+
+    def fresh() -> list[int]:
+        tolerance = 0.03 * bus.baudrate
+        t = bus.clock.now()
+        return sorted(
+            s.get("id")
+            for s in bus.servos
+            if s.plugged and t >= s.ready_at and abs(s.baudrate - bus.baudrate) <= tolerance
+        )
+
+    servo: SimServo = bus.servo(2)
+    assert heard() == fresh() == [1, 2, 3]
+    servo.apply({"id": 7})
+    assert heard() == fresh() == [1, 3, 7]
+    bus.unplug(7)
+    assert heard() == fresh() == [1, 3]
+    bus.plug(7)  # it boots for 50 ms
+    assert heard() == fresh() == [1, 3]
+    bus.advance(0.06)
+    assert heard() == fresh() == [1, 3, 7]
+    bus.servo(1).apply({"baud_rate": 1})  # 57600 bps: no longer at the host's rate
+    assert heard() == fresh() == [3, 7]
+    bus.brown_out(0.1)
+    assert heard() == fresh() == []
+    bus.advance(0.2)
+    assert heard() == fresh() == [3, 7]  # ID and baud rate are EEPROM: they survive the power cut
