@@ -121,6 +121,7 @@ class Dxl2Device:
 
     def __init__(self) -> None:
         self._encode = StatusEncoder()
+        self._fast_heads: dict[tuple[int, ...], tuple[bytes, int]] = {}  # fast reply headers and their CRC
 
     def parser(self) -> Parser:
         return dxl2.InstructionParser()
@@ -288,8 +289,14 @@ class Dxl2Device:
         self, servos: Mapping[int, SimServo], reads: list[tuple[int, int, int]], t: float
     ) -> list[Reply]:
         """One combined status packet; each servo appends its segment with the running CRC."""
-        header = dxl2.fast_status_header([length for _, _, length in reads])
-        crc = dxl2.crc16(header)
+        lengths = tuple(length for _, _, length in reads)
+        head = self._fast_heads.get(lengths)
+        if head is None:
+            if len(self._fast_heads) >= 256:  # keep the memory bounded whatever the host asks
+                self._fast_heads.clear()
+            header = dxl2.fast_status_header(lengths)
+            head = self._fast_heads[lengths] = (header, dxl2.crc16(header))
+        header, crc = head
         replies: list[Reply] = []
         segment_of = dxl2.fast_segment
         for sid, address, length in reads:

@@ -85,6 +85,13 @@ class Follower:
 
     def plan(self, target: float, vmax: float, amax: float) -> None:
         """Start a new profile from the present trajectory state."""
+        if target - self.pos == 0.0 and self.vel == 0.0 and amax > 0.0:
+            # already there, at rest: the profile is empty (what the general case gives, quicker)
+            self.target = self.pos = target
+            self.vel = self.peak = self._elapsed = 0.0
+            self._segments = []
+            self.active = False
+            return
         vmax = max(vmax, 1e-6)
         segments = []
         t, p, v = 0.0, self.pos, self.vel

@@ -576,7 +576,11 @@ class SimServo:
             old = self._values.get(name)
             if old is None:
                 old = self.get(name)
-            self._put(codec, value)
+            if signed is None:
+                self._put(codec, value)
+            else:  # the bytes are the value's encoding already
+                self.mem[codec.start : codec.stop] = data
+                self._values[name] = value
             if name in self._derived_from:
                 self._underive()
             if reg.area == "EEPROM" and self._persist_eeprom():
@@ -680,13 +684,12 @@ class SimServo:
         while remaining > 1e-12:
             torque = d.torque
             booted = now >= self.ready_at
+            held = self.held
             short = False
             if torque:
                 on_profile = abs(f.pos - actual) < 1e-9
-                held = self.held
-                if not (
-                    not velocity_mode and not held and f.peak <= top and on_profile and booted
-                ):  # tracking
+                tracking = not velocity_mode and not held and f.peak <= top and on_profile and booted
+                if not tracking:
                     settled = not f.active and not velocity_mode and (held or on_profile) and velocity == 0.0
                     short = not settled
             step = _STEP if short else REST_STEP
@@ -695,12 +698,16 @@ class SimServo:
             if not torque or not booted:
                 velocity = output = 0.0
                 f.reset(actual)
+            elif not f.active and not velocity_mode and not held and f.pos - actual == 0.0:
+                # at rest on the goal: what the general case below gives, quicker
+                f.vel = velocity = output = 0.0
+                actual = f.pos
             else:
                 if velocity_mode:
                     self._track_velocity(dt)
                 else:
                     f.step(dt)
-                if self.held:
+                if held:
                     velocity = 0.0
                 else:
                     gap = f.pos - actual
@@ -1047,8 +1054,8 @@ class XServo(SimServo):
             speed = self.top_speed
         top = speed
         limit = d.velocity_limit
-        if limit > 0:
-            top = min(top, limit)
+        if limit > 0 and limit < top:  # top = min(top, limit)
+            top = limit
         if d.drive_mode & 0x04:  # time-based profile: pv = total ms, pa = accel ms
             distance = abs(target - f.pos)
             total, accel = pv / 1000.0, min(pa, pv // 2) / 1000.0
@@ -1060,7 +1067,9 @@ class XServo(SimServo):
         else:
             vmax = d.profile_vmax if pv else top
             amax = d.profile_amax
-        f.plan(target, min(vmax, top), min(amax, speed / FULL_SPEED_TIME))  # the top acceleration
+        top_acceleration = speed / FULL_SPEED_TIME
+        # f.plan(target, min(vmax, top), min(amax, top_acceleration)), written out
+        f.plan(target, top if top < vmax else vmax, top_acceleration if top_acceleration < amax else amax)
 
     def _velocity_mode(self) -> bool:
         return self.get("operating_mode") in (VELOCITY_MODE, 0, 16)
