@@ -296,6 +296,18 @@ class SimBus:
         bt = self.byte_time
         prev = t
         stats = self.stats
+        if not self.faults:  # the usual case; nothing below can add a fault
+            rx = self._rx
+            for reply in replies:
+                start = max(prev + reply.delay, self._wire_free)
+                burst = _Burst(start, reply.data, bt)
+                rx.append(burst)
+                prev = burst.end
+                if prev > self._wire_free:
+                    self._wire_free = prev
+                stats.servo_bytes += burst.size
+            stats.replies += len(replies)
+            return
         for reply in replies:
             start = max(prev + reply.delay, self._wire_free)
             data = reply.data

@@ -532,9 +532,15 @@ def fast_segment(crc_before: int, error: int, servo_id: int, data: bytes) -> tup
     and earlier segments included), so the last segment's CRC is the whole packet's CRC.
     """
     seg = bytes((error & 0xFF, servo_id)) + bytes(data)
-    crc = crc16(seg, crc_before)
+    pairs = _CRC_WORDS or _crc_words()
+    if len(seg) == 6:  # a 4-byte value (a position): the three steps of crc16 written out
+        crc = pairs[(crc_before & 0xFFFF) ^ ((seg[0] << 8) | seg[1])]
+        crc = pairs[crc ^ ((seg[2] << 8) | seg[3])]
+        crc = pairs[crc ^ ((seg[4] << 8) | seg[5])]
+    else:
+        crc = crc16(seg, crc_before)
     # the CRC continued over its own two bytes, low byte first: one step of _CRC_WORDS
-    after = (_CRC_WORDS or _crc_words())[crc ^ (((crc & 0xFF) << 8) | (crc >> 8))]
+    after = pairs[crc ^ (((crc & 0xFF) << 8) | (crc >> 8))]
     return seg + bytes((crc & 0xFF, crc >> 8)), after
 
 
