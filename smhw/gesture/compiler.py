@@ -47,6 +47,14 @@ JUNCTION = 2.0
 LONG_MOVE = 0.45
 """s: preparations and retractions at least this long are subdivided in joint space."""
 SUBSTEPS = 3
+READY_LEAD = 0.4
+"""s: the preparation's targets reach the ready posture this long before the ``ready`` sync point
+(at most :data:`MAX_LEAD` of the preparation). The arm follows its targets through the loop about
+that much later (a target's step takes the loop's movement time, 0.75 s, to be made; on the lexicon
+the hand is closest to its ready posture 0.3-0.6 s after the preparation's last target), so the
+arm itself, not only its target, is at the ready posture by ``ready``: the phases' durations are
+the arm's, and a stroke does not pull the target away before the arm has arrived."""
+MAX_LEAD = 0.5
 ORIENTATION_WARNING = math.radians(20)
 """A hand orientation the arm cannot reach closer than this is reported."""
 POSITION_WARNING = 0.01
@@ -633,13 +641,16 @@ class Compiler:
             want = ref + sync.offset
             shift[sync.target.hand] = want - points[sync.target.hand][sync.target.point]
         lead = -min(shift.values())
+        early = min(READY_LEAD, MAX_LEAD * prep)  # the targets arrive early, the arm by ``ready``
         out_keys: dict[Side, list[Key]] = {}
         out_points: dict[Side, dict[str, float]] = {}
         ends: dict[Side, HandState] = {}
         for side in written:
             ready, keys, _, end = plans[side]
             t0 = start + lead + shift[side]
-            ready_key = Key(t0 + prep, prep, ready, True, True, V.STYLES[g.style], f"{g.name}:ready")
+            ready_key = Key(
+                t0 + prep - early, prep - early, ready, True, True, V.STYLES[g.style], f"{g.name}:ready"
+            )
             ks = [ready_key] + [k.shifted(t0 + prep + pre_hold) for k in keys]
             if flip:
                 ks = [replace(k, state=k.state.mirrored()) for k in ks]

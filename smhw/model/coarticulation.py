@@ -22,9 +22,18 @@ the width: the chain then cuts the corner without stopping. A hold also guarante
 a target with ``hold = h`` the next crossover comes at least one movement time
 (:func:`~smhw.model.timing.movement_time`) plus h plus four crossover widths after that target's
 own crossover. The first crossover of a track (from the start pose) comes at least four widths after
-the start time, so the chain starts exactly at rest. At most ``WINDOW`` (4) steps are followed at
-once (the paper blends the previous, current and next targets); when targets come so densely that
-more are under way, the oldest counts as done.
+the start time, so the chain starts exactly at rest.
+
+The window. A step is under way from the time its crossover exceeds 1e-12 until it reaches
+1 - 1e-12; the blend follows at most ``WINDOW`` (32) steps at once. Logistic steps of width s spaced
+``gap`` apart overlap over 55 s / gap = 55 (sigma / gap)^2 steps: 9 at the gesture compiler's
+sigma = 0.4 gap, so nothing is left out there. When more are under way, whichever end has less
+share left is left out: the oldest counts as done only once the newest step outside the window
+has more share than the oldest has still to go, else the newest waits. What is left out is then
+about exp(-WINDOW / 2 (gap / sigma)^2) of a step (1e-7 at sigma = gap, 2 % at sigma = 2 gap), and
+the virtual target stays continuous. (A window of 4 with the oldest always counted as done, as
+before, finished each step at about 7 % whenever targets were closer than 2.6 sigma: the virtual
+target jumped 0.93 of a step within a millisecond at the compiler's width.)
 
 Spline weights (``blend = "spline"``). With logistic crossovers, targets at equal time steps leave
 the virtual target dwelling near each one (its speed ripples at the target rate), which a cyclic

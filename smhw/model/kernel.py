@@ -9,7 +9,8 @@ One step of chain c at time t (its own dt, from its own ``rate``):
 1. observation q_o: the internal state q, or the measured angles if the chain observes them;
 2. FK and Jacobians at q_o (position and orientation tasks);
 3. blended targets: the chain of crossovers between successive targets (logistic for Gaussian
-   weights, a C2 B-spline step for spline weights), at most WINDOW under way, per target kind;
+   weights, a C2 B-spline step for spline weights), at most WINDOW under way (more: the end with
+   less share left is left out), per target kind;
 4. gain g(eps) = g_lo + (g_hi - g_lo) / (1 + exp(-(eps_c - eps) / s)), eps = |error| / amplitude,
    g_hi blended like the amplitude (lowered for targets asked with an accuracy);
 5. dq = -J^T (J J^T + mu^2 I)^-1 G e  (or -J^T G e / reach^2), minus g (q_o - q_t) on angle-targeted
@@ -201,14 +202,22 @@ def blend(tgt, start, count, cursor, t, width, out, quaternion):  # type: ignore
 
     ``cursor`` is the last row whose step is complete; the value is that row's plus the steps
     under way toward the following rows (each step's share is its crossover logistic), at most
-    WINDOW of them (the paper's previous, current and next targets, with room to spare). Vectors
+    WINDOW of them; when more are under way, the oldest counts as done only once the newest
+    outside the window has more share than the oldest has left (see coarticulation). Vectors
     superpose the steps exactly; quaternions are normalised-lerped step by step.
     """
     done = 1.0 - 1e-12
     while cursor + 1 < count and crossover(tgt[start + cursor + 1], t) >= done:
         cursor += 1
-    while cursor + WINDOW + 1 < count and crossover(tgt[start + cursor + WINDOW + 1], t) > 1e-12:
-        cursor += 1  # more steps under way than the window holds: the oldest counts as done
+    while cursor + WINDOW + 1 < count:
+        # more steps under way than the window holds: leave out whichever end has less share left
+        # (the oldest counts as done only once the newest outside the window has more share)
+        newest = crossover(tgt[start + cursor + WINDOW + 1], t)
+        # a tie (targets evenly spaced put it exactly on a tick): the newest waits, here and in
+        # the reference, whatever the last bit of the exponentials
+        if newest <= 1e-12 or newest <= 1.0 - crossover(tgt[start + cursor + 1], t) + 1e-12:
+            break
+        cursor += 1
     row = tgt[start + cursor]
     for k in range(width):
         out[k] = row[ROW_VALUE + k]

@@ -2,6 +2,10 @@
 
 The kernel (:mod:`smhw.model.kernel`) reads only numbers; this module is the one place that says
 which column holds what. Joints of all chains are numbered globally, chain after chain.
+
+The kernel reads these numbers as compile-time constants, and numba's on-disk cache is keyed on
+kernel.py's own text: after changing one here, delete smhw/model/__pycache__/kernel.*.nb[ci] (and
+the link tree's in build/) or the cached machine code keeps the old value.
 """
 
 from __future__ import annotations
@@ -66,8 +70,12 @@ KERNELS = {"gaussian": 0, "spline": 1}
 """Shapes of a target's weight: eq. 2.2's Gaussian (a logistic crossover from the previous target,
 ROW_WIDTH its scale) or a cubic B-spline (the crossover is a quadratic B-spline's distribution
 function, ROW_WIDTH its knot spacing h)."""
-WINDOW = 4
-"""Most steps toward later targets the blend follows at once; older ones count as done."""
+WINDOW = 32
+"""Most steps toward later targets the blend follows at once. When more are under way, whichever
+end of them has less share left is left out (the oldest counts as done, or the newest has not
+started yet), so what is left out is about exp(-WINDOW / 2 (gap / sigma)^2) of a step for Gaussian
+targets ``gap`` apart: nothing at the gesture compiler's sigma = 0.4 gap (9 steps under way),
+1e-7 at sigma = gap, 2 % at sigma = 2 gap. See :mod:`smhw.model.coarticulation`."""
 
 METRICS = {"dls": 0, "transpose": 1}
 OBSERVE = {"internal": 0, "measured": 1}

@@ -79,13 +79,21 @@ def blend(
     """Eq. 2.2 as a virtual target: (value, cursor, dominant row, blended amplitude, blended gain
     at the target).
 
-    The value is the last completed row's plus every step under way, each weighted by its crossover.
+    The value is the last completed row's plus every step under way, each weighted by its crossover:
+    at most WINDOW of them; when more are under way, whichever end has less share left is left out.
     """
     done = 1.0 - 1e-12
     while cursor + 1 < len(rows) and crossover(rows[cursor + 1], t) >= done:
         cursor += 1
-    while cursor + WINDOW + 1 < len(rows) and crossover(rows[cursor + WINDOW + 1], t) > 1e-12:
-        cursor += 1  # at most WINDOW steps under way: the oldest counts as done
+    while cursor + WINDOW + 1 < len(rows):
+        # more steps under way than the window holds: leave out whichever end has less share left
+        # (the oldest counts as done only once the newest outside the window has more share)
+        newest = crossover(rows[cursor + WINDOW + 1], t)
+        # a tie (targets evenly spaced put it exactly on a tick): the newest waits, here and in
+        # the kernel, whatever the last bit of the exponentials
+        if newest <= 1e-12 or newest <= 1.0 - crossover(rows[cursor + 1], t) + 1e-12:
+            break
+        cursor += 1
     value = rows[cursor][ROW_VALUE : ROW_VALUE + width].copy()
     amplitude = float(rows[cursor][ROW_D])
     g_hi = float(rows[cursor][ROW_G_HI])

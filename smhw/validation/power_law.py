@@ -26,8 +26,9 @@ from smhw.viz.mpl import pyplot
 from smhw.viz.recording import Recording, simulate
 
 BLEND: Blend = "spline"
-"""The weight shape of the cycles' targets (the 'gaussian' blend leaves a speed ripple at the target
-rate: figure-eights then give r2 0.79-0.91, docs/validation.md)."""
+"""The weight shape of the cycles' targets: spline weights keep the virtual target's speed even
+between targets (the 'gaussian' blend's logistic crossovers pass the bands too, figure-eights
+r2 0.920-0.931, but ripple more between targets; docs/validation.md §2)."""
 BETA = (0.28, 0.38)
 R2_MIN = 0.9
 CYCLES = 4

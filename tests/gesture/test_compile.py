@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from smhw.cli import main
-from smhw.gesture.compiler import Key, Score
+from smhw.gesture.compiler import MAX_LEAD, READY_LEAD, Key, Score
 from smhw.gesture.errors import GestureError, Source, Span
 from smhw.gesture.handshapes import builtin_lexicon, hand_angles
 from smhw.gesture.library import compile_gesture, compile_score, is_gesture_file
@@ -107,6 +107,29 @@ def test_alternating_hands_are_half_a_unit_apart() -> None:
     assert left[0].t == pytest.approx(right[0].t)  # both prepare together
     assert left[1].t - right[1].t == pytest.approx(0.4)  # the left moves when the right has arrived
     assert left[1].state.position == pytest.approx(right[1].state.position * [1, -1, 1])
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "gesture g\n    at chest centre near\n    hold before 0.3\n    stroke:\n        straight up small\n",
+        "gesture g\n    at chest ipsi near\n    stroke:\n        point left medium\n",
+    ],
+)
+def test_the_arm_itself_is_at_its_ready_posture_at_the_ready_sync_point(text: str) -> None:
+    """The preparation's targets arrive early by the loop's lag, so the arm (not only its virtual
+    target) is there at ``ready``; it used to be about 10 cm short then, and a stroke without a
+    pre-stroke hold pulled the target away before the arm had arrived."""
+    from smhw.viz.recording import simulate
+
+    score = compile_score(text, human(), joint_speed=None)
+    points = score.timelines[0].points
+    (ready,) = _keys(score, "right", "g:ready")
+    prep = points["ready"] - points["start"]
+    assert ready.t == pytest.approx(points["ready"] - min(READY_LEAD, MAX_LEAD * prep))
+    rec = simulate(human(), score.targets, record_rate=200.0)
+    d = np.linalg.norm(rec.end_point("right_arm") - ready.state.position, axis=1)
+    assert float(np.interp(points["ready"], rec.t, d)) < 0.015
 
 
 def test_sync_ties_one_hands_point_to_the_others() -> None:

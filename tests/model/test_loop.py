@@ -11,6 +11,7 @@ import pytest
 from smhw.model import kinematics
 from smhw.model.chains import Body
 from smhw.model.controller import Controller, ModelError, UnreachableTargetWarning
+from smhw.model.layout import WINDOW
 from smhw.model.reference import ReferenceController
 from smhw.model.rotations import axis_angle, matrix_quat
 from smhw.model.targets import Target
@@ -229,7 +230,10 @@ def test_a_long_reactive_run_keeps_memory_bounded(human: Body) -> None:
         first = ident if first is None else first
         ctl.advance(t + 0.005)
     assert len(ctl.tracks.by_id) <= 1100
-    assert sum(len(track.rows) for per_chain in ctl.tracks.tracks for track in per_chain) < 50
+    # every other track keeps its start row; the leg's angle track the rows the blend can still
+    # reach: the last completed one, the one before it, the WINDOW steps under way and the newest
+    tracks = [track for per_chain in ctl.tracks.tracks for track in per_chain]
+    assert sum(len(track.rows) for track in tracks) <= len(tracks) - 1 + WINDOW + 3
     assert ctl.reached(ident) in (True, False)  # recent ids stay known
     with pytest.raises(ModelError, match="no target"):
         ctl.reached(first)
