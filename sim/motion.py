@@ -56,11 +56,19 @@ def profile(d: float, v0: float, vmax: float, amax: float) -> list[tuple[float, 
     peak = math.sqrt(reach if reach > 0.0 else 0.0)
     peak = peak if peak < vmax else vmax
     cruise = d - (peak * peak - v0 * v0) / (2 * amax) - peak * peak / (2 * amax)
-    segs.append(((peak - v0) / amax, amax))
+    # accelerate, cruise, decelerate; segments of 1e-12 s or less are dropped
+    out = [seg for seg in segs if seg[0] > 1e-12] if segs else []
+    accelerate = (peak - v0) / amax
+    if accelerate > 1e-12:
+        out.append((accelerate, amax))
     if cruise > 0.0 and peak > 0:
-        segs.append((cruise / peak, 0.0))
-    segs.append((peak / amax, -amax))
-    return [(t, a) for t, a in segs if t > 1e-12]
+        glide = cruise / peak
+        if glide > 1e-12:
+            out.append((glide, 0.0))
+    decelerate = peak / amax
+    if decelerate > 1e-12:
+        out.append((decelerate, -amax))
+    return out
 
 
 @dataclass

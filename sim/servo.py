@@ -226,6 +226,9 @@ class SimServo:
         }
         """Each register outside the indirect data, by (address, size): a read or write of
         exactly it touches plain memory."""
+        self._plain_reads: dict[tuple[int, int], tuple[str, ...]] = {}
+        """(address, length) of reads seen so far that touch plain memory only -> the live
+        registers they overlap."""
         self.actual = float(model.position_center if position is None else position)
         self.shaft_velocity = 0.0
         self.follower = motion.Follower(self.actual)
@@ -493,17 +496,16 @@ class SimServo:
 
     def read(self, address: int, length: int, t: float) -> bytes | Refusal:
         self.advance(t)
-        lo, hi = self._indirect_span
-        end = address + length
-        if length > 0 and address >= 0 and end <= self._size and (address >= hi or end <= lo):
-            # plain memory, the usual read (what _targets gives as a range)
-            if len(self._fresh) != len(self._live):
-                names = self._live_in.get((address, length))
-                if names is None:
-                    names = self._live_overlapping(address, length)
-                if names:
-                    self._publish(names)
-            return bytes(self.mem[address:end])
+        names = self._plain_reads.get((address, length))
+        if names is None:
+            lo, hi = self._indirect_span
+            end = address + length
+            if length > 0 and address >= 0 and end <= self._size and (address >= hi or end <= lo):
+                names = self._plain_reads[address, length] = self._live_overlapping(address, length)
+        if names is not None:  # plain memory, the usual read (what _targets gives as a range)
+            if names and len(self._fresh) != len(self._live):
+                self._publish(names)
+            return bytes(self.mem[address : address + length])
         targets = self._targets(address, length)
         if targets is None or length == 0:
             self.refresh()
