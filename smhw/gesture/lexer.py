@@ -2,124 +2,33 @@
 
 A line is a statement; a line ending in ``:`` opens a block made of the following lines indented
 deeper. ``#`` starts a comment. Words may contain ``-`` between letters (``thumb-up``,
-``forward-down``); numbers may carry a unit glued to them (``0.4s``, ``400ms``, ``5cm``, ``30deg``).
+``forward-down``) and compare in any case; numbers may carry a unit glued to them (``0.4s``,
+``400ms``, ``5cm``, ``30deg``); ``"strings"`` name things. The tokenizer is
+:func:`smhw.textsource.tokenize`, shared with the motor-program language.
 """
 
 from __future__ import annotations
 
 import re
-from collections.abc import Iterator
-from dataclasses import dataclass
-from typing import Literal
 
+from smhw import textsource
 from smhw.gesture.errors import Source, Span
+from smhw.textsource import Kind
 
-Kind = Literal["WORD", "NUMBER", "STRING", "OP", "NEWLINE", "INDENT", "DEDENT", "EOF"]
+Token = textsource.Token[Span]
 
-_WORD = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(?:-[A-Za-z][A-Za-z0-9_]*)*")
-_NUMBER = re.compile(r"(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)([A-Za-z]+)?")
-_STRING = re.compile(r'"((?:[^"\\\n]|\\.)*)"')
-_OPS = ":.=+-,()"
+__all__ = ["SYNTAX", "Kind", "Token", "tokenize"]
 
-
-@dataclass(frozen=True)
-class Token:
-    kind: Kind
-    text: str
-    span: Span
-    value: float = 0.0
-    """Numeric value of a NUMBER (without its unit)."""
-    unit: str = ""
-    """Unit glued to a NUMBER, lower case ('' if none)."""
-
-    def is_word(self, *words: str) -> bool:
-        return self.kind == "WORD" and (not words or self.text.lower() in words)
-
-    def is_op(self, op: str) -> bool:
-        return self.kind == "OP" and self.text == op
-
-    def describe(self) -> str:
-        if self.kind == "NEWLINE":
-            return "the end of the line"
-        if self.kind == "EOF":
-            return "the end of the file"
-        if self.kind in ("INDENT", "DEDENT"):
-            return "a change of indentation"
-        return f"'{self.text}'"
+SYNTAX = textsource.Syntax(
+    word=re.compile(r"[A-Za-z_][A-Za-z0-9_]*(?:-[A-Za-z][A-Za-z0-9_]*)*"),
+    number=re.compile(r"(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)([A-Za-z]+)?"),
+    ops=":.=+-,()",
+    allowed='write words, numbers with units (0.4s, 5cm), "strings" and : . = + - , ( )',
+    strings=True,
+    fold=True,
+)
 
 
 def tokenize(source: Source) -> list[Token]:
     """All tokens of ``source``; raises :class:`~smhw.gesture.errors.GestureError` on bad text."""
-    return list(_tokens(source))
-
-
-def _tokens(source: Source) -> Iterator[Token]:
-    indents = [0]
-    lineno = 0
-    last_span = Span(source, 1, 1)
-    for lineno, raw in enumerate(source.text.splitlines(), start=1):
-        line = raw.rstrip()
-        stripped = line.lstrip(" \t")
-        if not stripped or stripped.startswith("#"):
-            continue
-        lead = line[: len(line) - len(stripped)]
-        if "\t" in lead:
-            col = lead.index("\t") + 1
-            raise Span(source, lineno, col).error(
-                "tab in indentation", "indent with spaces (the same number for every line of a block)"
-            )
-        width = len(lead)
-        if width > indents[-1]:
-            indents.append(width)
-            yield Token("INDENT", "", Span(source, lineno, 1, width))
-        while width < indents[-1]:
-            indents.pop()
-            if width > indents[-1]:
-                raise Span(source, lineno, 1, width).error(
-                    "this line's indentation matches no enclosing block",
-                    f"indent it by {indents[-1]} spaces (or by as much as the lines above it)",
-                )
-            yield Token("DEDENT", "", Span(source, lineno, 1, width))
-        pos = width
-        while pos < len(line):
-            ch = line[pos]
-            if ch in " \t":
-                pos += 1
-                continue
-            if ch == "#":
-                break
-            col = pos + 1
-            if m := _WORD.match(line, pos):
-                text = m.group(0)
-                yield Token("WORD", text, Span(source, lineno, col, len(text)))
-                pos = m.end()
-            elif m := _NUMBER.match(line, pos):
-                text = m.group(0)
-                unit = (m.group(1) or "").lower()
-                number = text[: len(text) - len(unit)] if unit else text
-                yield Token("NUMBER", text, Span(source, lineno, col, len(text)), float(number), unit)
-                pos = m.end()
-            elif ch == '"':
-                m = _STRING.match(line, pos)
-                if m is None:
-                    raise Span(source, lineno, col, len(line) - pos).error(
-                        "unterminated string", 'close it with " on the same line'
-                    )
-                text = m.group(1).replace('\\"', '"').replace("\\\\", "\\")
-                yield Token("STRING", text, Span(source, lineno, col, m.end() - pos))
-                pos = m.end()
-            elif ch in _OPS:
-                yield Token("OP", ch, Span(source, lineno, col))
-                pos += 1
-            else:
-                raise Span(source, lineno, col).error(
-                    f"unexpected character {ch!r}",
-                    'write words, numbers with units (0.4s, 5cm), "strings" and : . = + - , ( )',
-                )
-        last_span = Span(source, lineno, len(line) + 1)
-        yield Token("NEWLINE", "", last_span)
-    end = Span(source, max(lineno, 1), last_span.col)
-    while len(indents) > 1:
-        indents.pop()
-        yield Token("DEDENT", "", end)
-    yield Token("EOF", "", end)
+    return textsource.tokenize(source, SYNTAX, Span)
