@@ -9,13 +9,16 @@ table, EEPROM image and physics after every step, and the bus counters. The expe
 recorded with the simulator as it was before the performance work (commit 61914af): a shortcut
 that changes any byte, any time or any state fails here.
 
-A deliberate change of behaviour changes the digests; print the new ones with
-``.venv/bin/python tests/sim/test_golden_traces.py`` and say in the commit why they changed.
+The digests hold on the platform they were recorded on (Linux x86-64, glibc): the heat model's
+``math.exp`` may round differently with another libm. A deliberate change of behaviour changes
+the digests; print the new ones with ``.venv/bin/python tests/sim/test_golden_traces.py`` and say
+in the commit why they changed.
 """
 
 from __future__ import annotations
 
 import hashlib
+import platform
 import random
 import sys
 
@@ -210,6 +213,10 @@ def workload(family: str, seed: int, ops: int = OPS) -> str:
 CASES = [(family, seed) for family in MODELS for seed in range(8)]
 
 
+@pytest.mark.skipif(
+    (platform.system(), platform.machine()) != ("Linux", "x86_64"),
+    reason="recorded on Linux x86-64 (glibc): another libm may round exp() in the heat model differently",
+)
 @pytest.mark.parametrize(("family", "seed"), CASES)
 def test_workload_gives_the_recorded_bytes_and_states(family: str, seed: int) -> None:
     assert workload(family, seed) == EXPECTED[f"{family}/{seed}"]
