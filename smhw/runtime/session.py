@@ -508,7 +508,7 @@ class Session:
         measured = np.where(self.jmap.driven & self._joint_fresh(), measured, np.nan)
         if not hook_values and self.hooks:
             hook_values = [math.nan] * sum(len(h.columns) for h in self.hooks)
-        self.recorder.write(row, measured, self.ticker.last_period, hook_values)
+        self.recorder.write_cycle(row, measured, self.ticker.last_period, hook_values)
 
     # ---- the phases ---------------------------------------------------------------------------
 

@@ -58,17 +58,19 @@ class Goals:
 
 
 def spy_goals(sims: dict[str, SimBus]) -> dict[tuple[str, int], Goals]:
-    """Watch what reaches each simulated servo: its firmware's write check sees every write."""
+    """Watch what reaches each simulated servo: every WRITE, SYNC_WRITE and BULK_WRITE the bus
+    decodes is handed to the servo's ``write`` (the runtime sends no REG_WRITE)."""
     out: dict[tuple[str, int], Goals] = {}
     for name, sim in sims.items():
         for servo in sim.servos:
             rec = Goals(servo)
             reg = servo.model.register(servo.model.roles["goal_position"])
-            original = servo.check_write
+            original = servo.write
 
-            def check_write(
+            def write(
                 address: int,
                 data: bytes,
+                t: float,
                 servo: SimServo = servo,
                 rec: Goals = rec,
                 reg: object = reg,
@@ -78,10 +80,10 @@ def spy_goals(sims: dict[str, SimBus]) -> dict[tuple[str, int], Goals]:
                 start = r.address - address  # type: ignore[attr-defined]
                 if start >= 0 and start + r.size <= len(data):  # type: ignore[attr-defined]
                     raw = unpack_raw(bytes(data[start : start + r.size]), servo.model.byteorder)  # type: ignore[attr-defined]
-                    rec.values.append((servo.t, r.from_raw(raw)))  # type: ignore[attr-defined]
-                return original(address, data)
+                    rec.values.append((t, r.from_raw(raw)))  # type: ignore[attr-defined]
+                return original(address, data, t)
 
-            servo.check_write = check_write  # type: ignore[method-assign]
+            servo.write = write  # type: ignore[method-assign]
             out[(name, servo.id)] = rec
     return out
 

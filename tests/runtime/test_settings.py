@@ -21,18 +21,18 @@ def _delays(sim: SimBus) -> dict[int, int]:
 
 
 def _eeprom_writes(sim: SimBus) -> list[tuple[int, int]]:
-    """Record (servo, address) of every write that reaches a servo's firmware."""
+    """Record (servo, address) of every write instruction that reaches a servo."""
     seen: list[tuple[int, int]] = []
     for servo in sim.servos:
-        original = servo.check_write
+        original = servo.write
 
-        def check_write(
-            address: int, data: bytes, servo: object = servo, original: object = original
+        def write(
+            address: int, data: bytes, t: float, servo: object = servo, original: object = original
         ) -> object:
             seen.append((servo.id, address))  # type: ignore[attr-defined]
-            return original(address, data)  # type: ignore[operator]
+            return original(address, data, t)  # type: ignore[operator]
 
-        servo.check_write = check_write  # type: ignore[method-assign]
+        servo.write = write  # type: ignore[method-assign]
     return seen
 
 
