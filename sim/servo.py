@@ -688,7 +688,17 @@ class SimServo:
             booted = now >= self.ready_at
             held = self.held
             short = False
-            if torque:
+            # at rest on the goal: a rest step that leaves the shaft as it is
+            resting = (
+                torque
+                and booted
+                and not held
+                and not velocity_mode
+                and not f.active
+                and velocity == 0.0
+                and f.pos - actual == 0.0
+            )
+            if torque and not resting:
                 on_profile = abs(f.pos - actual) < 1e-9
                 tracking = not velocity_mode and not held and f.peak <= top and on_profile and booted
                 if not tracking:
@@ -697,13 +707,12 @@ class SimServo:
             step = _STEP if short else REST_STEP
             dt = step if step < remaining else remaining
             # physics: the trajectory point, the shaft, the motor output
-            if not torque or not booted:
-                velocity = output = 0.0
-                f.reset(actual)
-            elif not f.active and not velocity_mode and not held and f.pos - actual == 0.0:
-                # at rest on the goal: what the general case below gives, quicker
+            if resting:  # what the general case below gives, quicker
                 f.vel = velocity = output = 0.0
                 actual = f.pos
+            elif not torque or not booted:
+                velocity = output = 0.0
+                f.reset(actual)
             else:
                 if velocity_mode:
                     self._track_velocity(dt)

@@ -531,14 +531,17 @@ def fast_segment(crc_before: int, error: int, servo_id: int, data: bytes) -> tup
     The segment CRC continues ``crc_before`` (the CRC of every byte already on the wire, header
     and earlier segments included), so the last segment's CRC is the whole packet's CRC.
     """
-    seg = bytes((error & 0xFF, servo_id)) + bytes(data)
     pairs = _CRC_WORDS or _crc_words()
-    if len(seg) == 6:  # a 4-byte value (a position): the three steps of crc16 written out
-        crc = pairs[(crc_before & 0xFFFF) ^ ((seg[0] << 8) | seg[1])]
-        crc = pairs[crc ^ ((seg[2] << 8) | seg[3])]
-        crc = pairs[crc ^ ((seg[4] << 8) | seg[5])]
-    else:
-        crc = crc16(seg, crc_before)
+    if len(data) == 4 and 0 <= servo_id <= 0xFF:  # a 4-byte value (a position), written out
+        e = error & 0xFF
+        d0, d1, d2, d3 = data
+        crc = pairs[(crc_before & 0xFFFF) ^ ((e << 8) | servo_id)]
+        crc = pairs[crc ^ ((d0 << 8) | d1)]
+        crc = pairs[crc ^ ((d2 << 8) | d3)]
+        lo, hi = crc & 0xFF, crc >> 8
+        return bytes((e, servo_id, d0, d1, d2, d3, lo, hi)), pairs[crc ^ ((lo << 8) | hi)]
+    seg = bytes((error & 0xFF, servo_id)) + bytes(data)
+    crc = crc16(seg, crc_before)
     # the CRC continued over its own two bytes, low byte first: one step of _CRC_WORDS
     after = pairs[crc ^ (((crc & 0xFF) << 8) | (crc >> 8))]
     return seg + bytes((crc & 0xFF, crc >> 8)), after
