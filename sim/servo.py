@@ -23,7 +23,7 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from typing import ClassVar
 
-from smhw.protocol.fields import pack_raw, unpack_raw
+from smhw.protocol.fields import ByteOrder, pack_raw, unpack_raw
 from smhw.servos import Register, ServoModel
 from smhw.servos.dynamixel_ax import ax_baud_bps
 from smhw.sim import motion
@@ -148,6 +148,12 @@ class Codec:
     lo: int
     hi: int
     """The range :meth:`SimServo._set_if` clamps to (what the field can carry)."""
+
+    def decode(self, data: bytes, byteorder: ByteOrder) -> int:
+        """The signed value of the register's bytes ``data``."""
+        if self.signed is None:
+            return self.reg.from_raw(unpack_raw(bytes(data), byteorder))
+        return int.from_bytes(data, "little", signed=self.signed)
 
 
 _LAYOUTS: dict[str, Layout] = {}
@@ -525,11 +531,7 @@ class SimServo:
             reg = codec.reg
             if not reg.writable:
                 return Refusal.ACCESS
-            signed = codec.signed
-            if signed is None:
-                value = reg.from_raw(unpack_raw(bytes(data), self.model.byteorder))
-            else:
-                value = int.from_bytes(data, "little", signed=signed)
+            value = codec.decode(data, self.model.byteorder)
             one = {reg.name: value}
             refusal = self._validate(reg, value, one)
             return one if refusal is None else refusal
@@ -567,24 +569,14 @@ class SimServo:
             if not reg.writable:
                 return Refusal.ACCESS
             name = reg.name
-            signed = codec.signed
-            if signed is None:
-                value = reg.from_raw(unpack_raw(bytes(data), self.model.byteorder))
-            else:
-                value = int.from_bytes(data, "little", signed=signed)
+            value = codec.decode(data, self.model.byteorder)
             refusal = self._validate(reg, value, {name: value})
             if refusal is not None:
                 return refusal
             old = self._values.get(name)
             if old is None:
                 old = self.get(name)
-            if signed is None:
-                self._put(codec, value)
-            else:  # the bytes are the value's encoding already
-                self.mem[codec.start : codec.stop] = data
-                self._values[name] = value
-            if name in self._derived_from:
-                self._underive()
+            self._store(reg, value)
             if reg.area == "EEPROM" and self._persist_eeprom():
                 span = slice(reg.address, reg.address + reg.size)
                 self.image[span] = self.mem[span]
