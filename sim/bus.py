@@ -107,6 +107,7 @@ class SimBus:
         self.clock: Clock = clock if clock is not None else VirtualClock()
         self.name = name
         self._baudrate = float(baudrate if baudrate is not None else self.servos[0].baudrate)
+        self._byte_time = self._byte_time_at(self._baudrate)
         if isinstance(faults, FaultPlan):
             self.faults = faults
         else:
@@ -138,11 +139,17 @@ class SimBus:
     def set_baudrate(self, baudrate: float) -> None:
         if baudrate != self._baudrate:
             self._baudrate = float(baudrate)
+            self._byte_time = self._byte_time_at(self._baudrate)
             self._parser.reset()
 
     @property
     def byte_time(self) -> float:
-        return byte_time(int(self._baudrate)) if self._baudrate.is_integer() else 10.0 / self._baudrate
+        """Seconds one byte takes at the host's baud rate."""
+        return self._byte_time
+
+    @staticmethod
+    def _byte_time_at(baudrate: float) -> float:
+        return byte_time(int(baudrate)) if baudrate.is_integer() else 10.0 / baudrate
 
     def transport(self) -> SimTransport:
         """A :class:`~smhw.transport.Transport` to this bus (pass it to ``SdkPort``)."""
@@ -265,7 +272,7 @@ class SimBus:
         """The host puts ``data`` on the wire at time ``t`` (or when its UART is free)."""
         if not data:
             return
-        bt = self.byte_time
+        bt = self._byte_time
         start = max(t, self._host_free)
         if self._parser.pending and start - self._last_host_byte > INTER_BYTE_TIMEOUT:
             self._parser.reset()
@@ -293,7 +300,7 @@ class SimBus:
     def _schedule(self, replies: Sequence[Reply], t: float) -> None:
         if not replies:
             return
-        bt = self.byte_time
+        bt = self._byte_time
         prev = t
         stats = self.stats
         if not self.faults:  # the usual case; nothing below can add a fault
