@@ -21,6 +21,7 @@ after their time; per-reply faults when a reply is put on the wire.
 from __future__ import annotations
 
 import math
+import operator
 from collections import deque
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
@@ -36,6 +37,8 @@ from smhw.sim.servo import SimServo
 
 if TYPE_CHECKING:
     from smhw.sim.transport import SimTransport
+
+_ROSTER_CHANGES = operator.attrgetter("roster_changes")
 
 INTER_BYTE_TIMEOUT = 1.5e-3
 BAUD_TOLERANCE = 0.03
@@ -241,12 +244,13 @@ class SimBus:
 
     def _hearing(self, t: float) -> tuple[tuple[SimServo, ...], dict[int, SimServo]]:
         """The listeners at ``t`` and the same by ID, kept while no servo's ID, baud rate, power
-        or plug changes (:attr:`SimServo.roster_epoch`), the host's baud stays and ``t`` crosses
-        no servo's end of boot."""
+        or plug changes (``SimServo.roster_changes``, which only grow), the host's baud stays and
+        ``t`` crosses no servo's end of boot."""
         cached = self._heard
+        changes = sum(map(_ROSTER_CHANGES, self.servos))
         if (
             cached is not None
-            and cached[0] == SimServo.roster_epoch
+            and cached[0] == changes
             and cached[1] == self._baudrate
             and cached[2] <= t < cached[3]
         ):
@@ -264,7 +268,7 @@ class SimBus:
                     until = min(until, s.ready_at)
         found = tuple(heard)
         ids = {s.id: s for s in found}
-        self._heard = (SimServo.roster_epoch, host, since, until, found, ids)
+        self._heard = (changes, host, since, until, found, ids)
         return found, ids
 
     # -- the host's side of the wire ----------------------------------------------------------

@@ -21,7 +21,6 @@ import enum
 import math
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
-from typing import ClassVar
 
 from smhw.protocol.fields import ByteOrder, pack_raw, unpack_raw
 from smhw.servos import Register, ServoModel
@@ -189,10 +188,6 @@ class SimServo:
     for EEPROM items, saved; ``voltage`` is the supply (default: the model's nominal voltage).
     """
 
-    roster_epoch: ClassVar[int] = 0
-    """Counts the changes to any servo's ID, baud rate, power (boot time) or plug: a bus's
-    cache of the servos that hear it is valid while this has not changed."""
-
     def __init__(
         self,
         model: ServoModel,
@@ -218,6 +213,9 @@ class SimServo:
         self._codecs = self._layout.codecs
         self._size = self._layout.size
         self._derived: Derived | None = None  # None: a register changed since it was derived
+        self.roster_changes = 0
+        """Counts the changes to this servo's ID, baud rate, power (boot time) or plug: what a
+        bus's memory of the servos that hear it depends on (:meth:`SimBus.listeners`)."""
         self._derived_from: frozenset[str] = frozenset()  # the registers it was derived from
         self.mem = bytearray(self._layout.size)
         """The control table's bytes as the host reads them; change it only through the API."""
@@ -298,7 +296,7 @@ class SimServo:
     def _underive(self) -> None:
         """Drop the derived values (the registers they came from changed)."""
         self._derived = None
-        SimServo.roster_epoch += 1  # the ID or the baud rate may have changed
+        self.roster_changes += 1  # the ID or the baud rate may have changed
 
     def _put(self, codec: Codec, value: int) -> None:
         """:meth:`_store` for present-state registers, which the derived values never read."""
@@ -471,12 +469,12 @@ class SimServo:
     def unplug(self, t: float) -> None:
         self.advance(t)
         self.plugged = False
-        SimServo.roster_epoch += 1
+        self.roster_changes += 1
 
     def plug(self, t: float) -> None:
         self.t = max(self.t, t)
         self.plugged = True
-        SimServo.roster_epoch += 1
+        self.roster_changes += 1
         self.power_on(t)
 
     def factory_reset(self, option: int, t: float) -> None:
