@@ -217,7 +217,9 @@ class Session:
             for link in self._links
         }
         self._slow = {
-            link.name: _slow_slots(_slow_groups(puppet, link), link.ids, self.spec.slow_every)
+            link.name: _slow_slots(
+                (groups := _slow_groups(puppet, link)), link.ids, _slow_chunk(puppet, link, groups, self.dt)
+            )
             for link in self._links
         }
         self.recorder: RuntimeRecorder | None = None
@@ -829,22 +831,53 @@ def warm_up(body: Body, targets: Sequence[Target]) -> None:
     scratch.record_row()
 
 
-def _slow_slots(
-    groups: Sequence[tuple[str, ...]], ids: Sequence[int], every: int
-) -> list[tuple[tuple[str, ...], frozenset[int]]]:
-    """The slow reads of one bus as (registers, servo IDs) slots, one slot per slow cycle.
+SLOW_BUDGET = 0.2
+"""Share of a cycle's period one slow read may take on the wire."""
 
-    Why chunks: a slow read of every servo at once costs a whole extra group transaction in one
-    cycle (4 Dynamixels' voltage and temperature: ~0.75 ms at 1 Mbps, more than a 500 Hz cycle's
-    slack); split into as many chunks as ``every`` cycles have room for, each servo's slow
-    registers are still read once every ``every`` cycles and no cycle carries more than a chunk.
-    """
+
+def _slow_slots(
+    groups: Sequence[tuple[str, ...]], ids: Sequence[int], size: int
+) -> list[tuple[tuple[str, ...], frozenset[int]]]:
+    """The slow reads of one bus as (registers, servo IDs) slots of at most ``size`` servos, one
+    slot per slow cycle (:meth:`Session._slow_due` spreads them over the ``slow_every`` window)."""
     if not groups or not ids:
         return []
-    chunks = max(1, min(len(ids), every // len(groups)))
-    size = -(-len(ids) // chunks)
+    size = max(1, size)
     parts = [frozenset(ids[j : j + size]) for j in range(0, len(ids), size)]
     return [(names, part) for names in groups for part in parts]
+
+
+def _slow_chunk(puppet: Puppet, link: Link, groups: Sequence[tuple[str, ...]], period: float) -> int:
+    """How many servos one slow read may cover so that it takes at most :data:`SLOW_BUDGET` of the
+    period on the wire (at least 1).
+
+    Why: a slow read of every servo at once is a whole extra group transaction in one cycle (4
+    Dynamixels' voltage and temperature: ~0.75 ms at 1 Mbps, more than a 500 Hz cycle's slack), so
+    it is split into chunks that fit. Each servo is still read once per ``slow_every`` cycles when
+    the window has a cycle for every chunk; when it has not (a fast loop, a long chain, a small
+    ``slow_every``), the schedule takes longer rather than make a cycle late.
+    """
+    if not groups or not link.servos:
+        return 1
+    model = puppet.servos[link.servos[0]].model
+    spec = puppet.buses[link.name]
+    delay = spec.return_delay if isinstance(spec.return_delay, float) else 0.0
+    data = max(sum(model.register(name).size for name in names) for names in groups)
+    if model.protocol == "dxl2":
+        request, per_servo, reply = 14, 1, 11
+    elif model.protocol == "dxl1":
+        request, per_servo, reply = 7, 3, 6  # BULK_READ
+    else:
+        request, per_servo, reply = 8, 1, 6
+    byte = 10.0 / spec.baud
+    budget = SLOW_BUDGET * period
+    n = 1
+    while n < len(link.servos):
+        wire = (request + (n + 1) * (per_servo + reply + data)) * byte + (n + 1) * delay
+        if wire > budget:
+            break
+        n += 1
+    return n
 
 
 def _slow_groups(puppet: Puppet, link: Link) -> list[tuple[str, ...]]:
