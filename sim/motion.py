@@ -101,6 +101,7 @@ class Follower:
             self.active = False
             return
         vmax = max(vmax, 1e-6)
+        amax = max(amax, 1e-6)  # no supply, no torque: the shaft all but stays (never a division by 0)
         segments = []
         t, p, v = 0.0, self.pos, self.vel
         peak = abs(v)

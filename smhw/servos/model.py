@@ -127,7 +127,7 @@ class Register:
             return raw - (1 << bits) if raw & (1 << (bits - 1)) else raw
         if self.sign == "sign_magnitude":
             assert self.sign_bit is not None
-            mag = raw & ~(1 << self.sign_bit)
+            mag = raw & ((1 << self.sign_bit) - 1)  # bits above the sign bit carry nothing
             return -mag if raw & (1 << self.sign_bit) else mag
         return raw
 

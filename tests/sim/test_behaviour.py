@@ -284,3 +284,34 @@ def test_control_table_backup_and_restore(x_bus: SimBus) -> None:
     assert ph.read2ByteTxRx(port, 1, 84) == (1234, OK, 0)
     ph.write1ByteTxRx(port, 1, TORQUE, 1)
     assert backup(1) == dxl2.ErrorNumber.ACCESS  # torque must be off
+
+
+def test_a_servo_without_supply_does_not_move_and_never_crashes_the_bus() -> None:
+    """0 V gives no torque and no top speed: goals are taken, the shaft stays, nothing raises."""
+    from smhw.sim import sim_bus as _sim_bus
+
+    sim = _sim_bus({1: "xl430-w250"}, return_delay=0)
+    servo = sim.servo(1)
+    servo.supply_voltage = 0.0
+    start = servo.get("present_position")
+    assert servo.write(64, b"\x01", sim.clock.now()) is None
+    assert servo.write(116, (start + 900).to_bytes(4, "little"), sim.clock.now()) is None
+    sim.advance(0.5)
+    assert abs(sim.servo(1).get("present_position") - start) <= 1
+
+
+def test_sign_magnitude_bits_above_the_sign_bit_are_ignored_not_fatal() -> None:
+    """A Feetech field written with stray high bits (homing offset 00 F0: bits 12-15) is stored and
+    read back without them; the servo still answers."""
+    from smhw.drivers import open_bus
+    from smhw.sim import sim_bus as _sim_bus
+
+    sim = _sim_bus({1: "sts3215"}, return_delay=0)
+    with open_bus(sim) as bus:
+        bus.ping(1)
+        body = bytes((1, 5, 3, 31, 0x00, 0xF8))  # WRITE id 1 @31: 00 F8 (sign bit 11 and bits 12-15)
+        packet = b"\xff\xff" + body + bytes((~sum(body) & 0xFF,))
+        bus.port.send(packet)
+        status = bus.transport.read(6, bus.transport.now() + 0.01)
+        assert status[:5] == b"\xff\xff\x01\x02\x00"  # acknowledged, no error
+        assert bus.read(1, "homing_offset") == 0  # magnitude 0, negative sign: 0
