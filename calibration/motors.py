@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any
 
 from smhw.calibration.problems import CalibrationError, Problem
 from smhw.drivers import BusError, ServoBus
-from smhw.drivers.scanning import Flavor, Found, bus_for, scan
+from smhw.drivers.scanning import Flavor, Found, Garbled, bus_for, scan
 from smhw.errors import ConfigError, SmhwError
 from smhw.runtime.config import Puppet, Servo
 from smhw.servos import PROTOCOL_FAMILY, ServoModel
@@ -127,7 +127,16 @@ class MotorSetup:
     def probe(self, progress: Callable[[str, int], None] | None = None) -> Found:
         """The one servo connected now, found by scanning every ID at every baud rate; SetupError
         if there is none, more than one, or one the scan cannot identify."""
-        found = scan(self.transport, [self.flavor], None, list(range(self._bus.max_id + 1)), progress)
+        garbled: list[Garbled] = []
+        ids = list(range(self._bus.max_id + 1))
+        found = scan(self.transport, [self.flavor], None, ids, progress, garbled=garbled)
+        if not found and garbled:
+            rates = ", ".join(str(g.baud) for g in garbled)
+            raise SetupError(
+                f"replies arrive garbled at {rates} bps and no servo could be identified: more than one "
+                "motor seems to answer at once (two new motors share ID 1), or the cable is loose: "
+                "connect only one motor at a time"
+            )
         if not found:
             rates = ", ".join(str(b) for b in self._bus.supported_bauds())
             raise SetupError(

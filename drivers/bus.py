@@ -145,6 +145,11 @@ class ServoBus(ABC):
         self._read_plans: dict[tuple[tuple[str, ...], tuple[int, ...]], list[_ReadEntry]] = {}
         self._write_plans: dict[tuple[str, tuple[int, ...]], list[_WriteEntry]] = {}
         self._checked_ids: set[tuple[int, ...]] = set()
+        self.garbled: set[int | None] = set()
+        """IDs whose ping replies in the last :meth:`broadcast_ping` could not be framed (None: bytes
+        that belonged to no ID). Two servos sharing an ID garble each other's replies."""
+        self.scan_garbled: dict[int, set[int | None]] = {}
+        """:attr:`garbled` per baud rate of the last :meth:`scan`, for the rates that had any."""
         self._verdicts: dict[int, StatusVerdict] = {}
         self._closed = False
         self.sim: Any = None
@@ -671,23 +676,37 @@ class ServoBus(ABC):
         """
         with self._lock:
             ids = sorted(set(range(self.max_id + 1) if servos is None else servos))
+            self.garbled = set()
             if not ids:
                 return {}
-            found = self._xfer_broadcast_ping(ids[-1])
-            out: dict[int, ServoInfo] = {}
-            if found is None:
-                for servo in ids:
-                    reply = self._xfer_ping(servo)
-                    if not isinstance(reply, Fail):
-                        self._health_of(servo).transactions += 1
-                        out[servo] = self._identify(servo, reply[0], reply[1], reply[2])
-                return out
-            wanted = set(ids)
-            for servo, (model_number, firmware, minor) in sorted(found.items()):
-                if servo in wanted:
-                    self._health_of(servo).transactions += 1
-                    out[servo] = self._identify(servo, model_number, firmware, minor)
+            self.port.tap()
+            try:
+                return self._ping_all(ids)
+            finally:
+                heard = self.port.untap()
+                parser = self._status_parser()
+                if any(getattr(p, "reason", None) is not None for p in parser.feed(heard)) or parser.junk:
+                    self.garbled.add(None)
+
+    def _ping_all(self, ids: list[int]) -> dict[int, ServoInfo]:
+        found = self._xfer_broadcast_ping(ids[-1])
+        out: dict[int, ServoInfo] = {}
+        if found is None:
+            for servo in ids:
+                reply = self._xfer_ping(servo)
+                if isinstance(reply, Fail):
+                    if reply.kind == "corrupt":
+                        self.garbled.add(servo)
+                    continue
+                self._health_of(servo).transactions += 1
+                out[servo] = self._identify(servo, reply[0], reply[1], reply[2])
             return out
+        wanted = set(ids)
+        for servo, (model_number, firmware, minor) in sorted(found.items()):
+            if servo in wanted:
+                self._health_of(servo).transactions += 1
+                out[servo] = self._identify(servo, model_number, firmware, minor)
+        return out
 
     def scan(
         self,
@@ -705,6 +724,7 @@ class ServoBus(ABC):
             ids = None if servos is None else list(servos)
             rates = [home] if bauds is None else list(dict.fromkeys(int(b) for b in bauds))
             hits: list[ServoInfo] = []
+            self.scan_garbled = {}
             try:
                 for rate in rates:
                     if progress is not None:
@@ -713,6 +733,8 @@ class ServoBus(ABC):
                         self.set_baudrate(rate)
                     found = self.broadcast_ping(ids)
                     hits.extend(found.values())
+                    if self.garbled:
+                        self.scan_garbled[rate] = set(self.garbled)
                     if rate != home:
                         for servo in found:
                             if self._info.get(servo) is found[servo]:

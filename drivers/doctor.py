@@ -18,7 +18,7 @@ from typing import Any, Literal
 from smhw.drivers.bus import ServoBus
 from smhw.drivers.errors import BusError, PortError
 from smhw.drivers.latency import latency_timer
-from smhw.drivers.scanning import Flavor, Found, bus_for, open_port, scan
+from smhw.drivers.scanning import Flavor, Found, Garbled, bus_for, open_port, scan
 from smhw.drivers.serial_transport import existing_ports, port_error
 from smhw.transport import Transport
 
@@ -78,7 +78,8 @@ def diagnose(
         with open_port(port, expected_baud) as transport:
             if transport.baudrate != expected_baud:
                 transport.set_baudrate(expected_baud)
-            found = scan(transport, kinds, bauds, ids, progress)
+            garbled: list[Garbled] = []
+            found = scan(transport, kinds, bauds, ids, progress, garbled=garbled)
             findings += _baud_findings(found, expected_baud, kinds)
             for kind in kinds:
                 bus = bus_for(kind, transport)
@@ -86,6 +87,7 @@ def diagnose(
                     f for f in found if f.info.driver == kind.driver and f.info.protocol in _protocols(bus)
                 ]
                 findings += _duplicate_findings(bus, here)
+                findings += _garbled_findings(bus, [g for g in garbled if g.flavor == kind], here, ids)
                 read_limits(bus, here)
             findings += _limit_findings(found)
     except PortError as exc:
@@ -168,6 +170,46 @@ def _duplicate_findings(bus: ServoBus, found: list[Found]) -> list[Finding]:
                     f"ID {servo} at {f.info.baud} bps: {what}; two servos probably share ID {servo}. "
                     "Connect them one at a time and give each its own ID",
                     servo=servo,
+                )
+            )
+    return out
+
+
+def _garbled_findings(
+    bus: ServoBus, garbled: list[Garbled], found: list[Found], ids: Sequence[int]
+) -> list[Finding]:
+    """Replies the scan could not frame: find the IDs whose pings come back garbled (two servos
+    answering at once), pinging the IDs the scan did not find one by one where the scan's bytes
+    named none."""
+    out = []
+    for g in garbled:
+        if bus.baudrate != g.baud:
+            bus.set_baudrate(g.baud)
+        known = {f.info.id for f in found if f.info.baud == g.baud}
+        suspects = sorted(g.ids) or [i for i in ids if i not in known and i <= bus.max_id]
+        hit = []
+        for servo in suspects:
+            valid, corrupt = bus.count_replies(servo)
+            if corrupt and not valid:
+                hit.append(servo)
+        for servo in hit:
+            out.append(
+                Finding(
+                    "error",
+                    "duplicate id",
+                    f"ID {servo} at {g.baud} bps: its replies arrive garbled, so no servo could be "
+                    f"identified there; two servos probably share ID {servo}. Connect them one at a time "
+                    "and give each its own ID",
+                    servo=servo,
+                )
+            )
+        if not hit:
+            out.append(
+                Finding(
+                    "warning",
+                    "garbled replies",
+                    f"at {g.baud} bps some replies could not be read: two servos sharing an ID, a loose "
+                    "cable or noise on the line",
                 )
             )
     return out

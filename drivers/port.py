@@ -29,6 +29,7 @@ class DriverPort(SdkPort):
     def __init__(self, transport: Transport, latency_ms: float) -> None:
         super().__init__(transport, latency_ms=latency_ms)
         self._ahead = bytearray()
+        self._tap: bytearray | None = None
         self._tx_end = 0.0  # ms on the transport clock when the bytes written so far leave the wire
         self._deadline = transport.now()
 
@@ -61,8 +62,23 @@ class DriverPort(SdkPort):
         """Block (once) until ``nbytes`` are buffered or the deadline passes; returns the count."""
         missing = nbytes - len(self._ahead)
         if missing > 0:
-            self._ahead += self.transport.read(missing, self._deadline)
+            self._ahead += self._received(self.transport.read(missing, self._deadline))
         return len(self._ahead)
+
+    def tap(self) -> None:
+        """Keep a copy of every byte received from now on (for :meth:`untap`)."""
+        self._tap = bytearray()
+
+    def untap(self) -> bytes:
+        """The bytes received since :meth:`tap`; stops keeping them."""
+        data = bytes(self._tap or b"")
+        self._tap = None
+        return data
+
+    def _received(self, data: bytes) -> bytes:
+        if self._tap is not None:
+            self._tap += data
+        return data
 
     def send(self, packet: bytes) -> None:
         """Send a whole packet as the SDKs' ``txPacket`` does: stale input is dropped first, so
@@ -107,8 +123,8 @@ class DriverPort(SdkPort):
                 return data
             data = bytes(ahead)
             ahead.clear()
-            return data + self.transport.read(length - len(data), self._deadline)
-        return self.transport.read(max(0, int(length)), self._deadline)
+            return data + self._received(self.transport.read(length - len(data), self._deadline))
+        return self._received(self.transport.read(max(0, int(length)), self._deadline))
 
     def setPacketTimeoutMillis(self, msec: float) -> None:
         # The deadline is kept in transport seconds, so a read that returns *at* it is a timeout

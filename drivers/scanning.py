@@ -137,6 +137,16 @@ def bus_for(flavor: Flavor, transport: Transport, **extra: Any) -> ServoBus:
     return cls(transport, owns_transport=False, **dict(flavor.options), **extra)
 
 
+@dataclass(frozen=True)
+class Garbled:
+    """Replies a scan heard but could not frame: the mark of two servos sharing an ID (or noise)."""
+
+    flavor: Flavor
+    baud: int
+    ids: frozenset[int]
+    """The IDs whose own pings were garbled (empty: the bytes named no ID, as in a broadcast ping)."""
+
+
 def scan(
     transport: Transport,
     kinds: Sequence[Flavor],
@@ -144,11 +154,13 @@ def scan(
     ids: Sequence[int],
     progress: Callable[[str, int], None] | None = None,
     look: bool = True,
+    garbled: list[Garbled] | None = None,
 ) -> list[Found]:
     """Every servo that answers, for each driver and baud rate (None: all the driver supports).
 
     With ``look``, each servo's present position, voltage, temperature and hardware alarms are
-    read as well (at the baud rate it was found at).
+    read as well (at the baud rate it was found at). Replies heard but not framed are appended to
+    ``garbled`` when it is given.
     """
     found: list[Found] = []
     wanted = None if bauds is None else list(bauds)
@@ -158,6 +170,9 @@ def scan(
         ids_here = [i for i in ids if i <= bus.max_id]
         tick = None if progress is None else functools.partial(progress, kind.label)
         hits = bus.scan(ids_here, rates, progress=tick)
+        if garbled is not None:
+            for rate, heard in sorted(bus.scan_garbled.items()):
+                garbled.append(Garbled(kind, rate, frozenset(i for i in heard if i is not None)))
         entries = [Found(h) for h in hits]
         if look:
             _look(bus, entries)

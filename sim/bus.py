@@ -12,7 +12,10 @@ Timing model (servo-protocols.md §6), on whatever clock the bus is given:
   no gap, only the first waits its Return Delay Time. A servo that stays silent leaves no gap.
 - A servo hears the host only while plugged in, powered up, and within 3 % of the host's baud.
 - More than 1.5 ms between two bytes drops a partial packet (the inter-byte timeout).
-- Collisions are not modelled: if the host talks over a reply, both arrive intact.
+- Two servos at one ID both answer, at once: their replies collide on the wire
+  (:mod:`smhw.sim.collision`) and the host receives what its UART makes of them. (In a group
+  read only one of them answers its slot.) Collisions of the host with a reply are not modelled:
+  if the host talks over a reply, both arrive intact.
 
 Time-driven faults (unplug windows, brown-outs) are applied when the bus next does anything at or
 after their time; per-reply faults when a reply is put on the wire.
@@ -20,6 +23,7 @@ after their time; per-reply faults when a reply is put on the wire.
 
 from __future__ import annotations
 
+import itertools
 import math
 import operator
 from collections import deque
@@ -31,6 +35,7 @@ from smhw.errors import SmhwError
 from smhw.protocol import byte_time
 from smhw.protocol.packets import CorruptPacket, InstructionPacket
 from smhw.sim.clock import Clock, VirtualClock
+from smhw.sim.collision import collide
 from smhw.sim.devices import Device, Reply, device_for
 from smhw.sim.faults import Fault, FaultPlan
 from smhw.sim.servo import SimServo
@@ -80,6 +85,21 @@ class BusStats:
     corrupt_packets: int = 0
     replies: int = 0
     faults: int = 0
+
+
+def _collided(replies: Sequence[Reply]) -> Sequence[Reply]:
+    """Replies of servos sharing an ID (next to each other: they answer the same instruction)
+    merged into the one burst the wire carries; other replies untouched."""
+    if all(a.servo_id != b.servo_id for a, b in itertools.pairwise(replies)):
+        return replies
+    out: list[Reply] = []
+    for reply in replies:
+        if out and out[-1].servo_id == reply.servo_id:
+            prev = out[-1]
+            out[-1] = Reply(prev.servo_id, collide(prev.data, reply.data), min(prev.delay, reply.delay))
+        else:
+            out.append(reply)
+    return out
 
 
 class SimBus:
@@ -304,6 +324,8 @@ class SimBus:
     def _schedule(self, replies: Sequence[Reply], t: float) -> None:
         if not replies:
             return
+        if len(replies) > 1:
+            replies = _collided(replies)
         bt = self._byte_time
         prev = t
         stats = self.stats

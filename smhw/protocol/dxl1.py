@@ -227,6 +227,12 @@ class StatusParser:
         self._framer.reset()
 
     @property
+    def junk(self) -> int:
+        """Bytes so far that belonged to no packet: dropped while looking for a header, held as an
+        unfinished one, or a false header's first byte. Two servos answering at once leave this."""
+        return self._framer.dropped + self._framer.pending
+
+    @property
     def pending(self) -> int:
         return self._framer.pending
 

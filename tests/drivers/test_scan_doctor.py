@@ -96,15 +96,26 @@ def test_doctor_duplicate_id() -> None:
     assert [f.servo for f in dup] == [2] and "two servos probably share ID 2" in dup[0].message
 
 
-def test_count_replies_sees_collisions_and_doubles() -> None:
+def test_count_replies_sees_collisions() -> None:
     sim = sim_bus({1: "xl430-w250", 2: "xl430-w250"}, baudrate=1_000_000)
     bus = open_bus(sim)
     assert bus.count_replies(1) == (1, 0)
     bus.write(2, "id", 1)
-    assert bus.count_replies(1) == (2, 0)  # the simulator does not model collisions: two clean replies
-    sim.faults.once("corrupt", 1)
-    valid, corrupt = bus.count_replies(1)
-    assert valid + corrupt == 2 and corrupt >= 1  # a collision on real wires: corrupt replies
+    assert bus.count_replies(1) == (0, 1)  # both answer at once: the wire carries garbage
+
+
+@pytest.mark.parametrize("model", ["xl430-w250", "sts3215"])
+def test_a_shared_id_hides_from_the_scan_but_not_from_the_doctor(model: str) -> None:
+    """On real wires two servos at one ID garble each other: the scan identifies neither, and the
+    doctor finds the ID by pinging the ones the scan did not find."""
+    sim = sim_bus({1: model, 2: model, 3: model}, baudrate=1_000_000)
+    open_bus(sim).write(3, "id", 2)
+    family = "dynamixel" if model.startswith("xl") else "feetech"
+    found = scan(sim.transport(), flavors(family), [1_000_000], parse_ids("0-5"))
+    assert [f.info.id for f in found] == [1]
+    findings = diagnose(sim.transport(), flavors(family), 1_000_000, parse_ids("0-5"))
+    dup = [f for f in findings if f.check == "duplicate id"]
+    assert [f.servo for f in dup] == [2] and "replies arrive garbled" in dup[0].message
 
 
 def test_doctor_voltage_temperature_and_alarms() -> None:
