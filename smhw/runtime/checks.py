@@ -16,7 +16,7 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Literal
 
-from smhw.drivers import BusError
+from smhw.drivers import BusError, CorruptReplyError
 from smhw.errors import SmhwError
 from smhw.runtime.buses import Link
 from smhw.runtime.config import Puppet, Servo
@@ -89,6 +89,16 @@ def check_identity(puppet: Puppet, links: Sequence[Link]) -> None:
             if info is None:
                 try:
                     info = link.bus.ping(s.id)
+                except CorruptReplyError:
+                    findings.append(
+                        Finding(
+                            "error",
+                            s.name,
+                            f"{s.label} answers garbled: two servos probably share ID {s.id}, or the cable "
+                            "is loose (`smhw doctor` names shared IDs)",
+                        )
+                    )
+                    continue
                 except BusError:
                     findings.append(
                         Finding(
@@ -108,10 +118,13 @@ def check_identity(puppet: Puppet, links: Sequence[Link]) -> None:
                 )
     if findings:
         missing = sum("does not answer" in f.message for f in findings)
-        wrong = len(findings) - missing
+        garbled = sum("answers garbled" in f.message for f in findings)
+        wrong = len(findings) - missing - garbled
         parts = []
         if missing:
             parts.append(f"{missing} servo(s) missing")
+        if garbled:
+            parts.append(f"{garbled} with garbled replies")
         if wrong:
             parts.append(f"{wrong} of the wrong model")
         raise StartupError(f"{puppet.name}: {', '.join(parts)}; no torque was enabled:", findings)

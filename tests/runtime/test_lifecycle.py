@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from smhw.calibration.data import Calibration, save
+from smhw.drivers import open_bus
 from smhw.model.generate import generate
 from smhw.model.targets import Target
 from smhw.runtime import CheckContext, Finding, Puppet, Session, StartupError, load_puppet, play
@@ -144,6 +145,19 @@ def test_a_missing_servo_stops_the_start_before_any_torque(arm: Puppet, reach: l
     assert "wrist (arm.wrist; bus 'main', id 3) does not answer" in text
     assert "1 servo(s) missing" in text and "no torque was enabled" in text
     assert _torque(sims, arm) == [0, 0, 0, 0]
+    assert all(not rec.values for rec in goals.values())
+
+
+def test_two_servos_sharing_an_id_stop_the_start(arm: Puppet, reach: list[Target]) -> None:
+    """The grip's servo set to the wrist's ID: their replies collide, and the grip is missing."""
+    sims, goals = sims_for(arm)
+    with open_bus(sims["main"]) as bus:
+        bus.write(4, "id", 3)
+    with pytest.raises(StartupError) as info:
+        run_show(arm, reach, sims)
+    text = str(info.value)
+    assert "wrist (arm.wrist; bus 'main', id 3) answers garbled: two servos probably share ID 3" in text
+    assert "1 servo(s) missing, 1 with garbled replies" in text and "no torque was enabled" in text
     assert all(not rec.values for rec in goals.values())
 
 
