@@ -522,9 +522,8 @@ class ServoBus(ABC):
             replies = self._xfer_group_read(requests, fast)
             fast = False  # retries use the per-servo transaction, which isolates a failing servo
             still = []
-            healths = self._health
             for servo in pending:
-                health = healths.get(servo) or self._health_of(servo)
+                health = self._health_of(servo)
                 health.transactions += 1
                 reply = replies.get(servo) or Fail("timeout")
                 if tries == 1 and not isinstance(reply, Fail):

@@ -1,5 +1,5 @@
-"""Compiled checks for the control cycle's packets (numba): the Protocol 2.0 CRC over a reply
-train and over a packet being built.
+"""Compiled checks for the control cycle's reply trains (numba): the Protocol 2.0 CRC over every
+reply of a group read.
 
 Why compiled: the CRC is a loop over every byte, about 75 ns a byte in Python; a 6-servo SYNC_READ
 answer is 90 bytes. Compiled, checking the whole train costs about half a microsecond. Imported on
@@ -21,9 +21,8 @@ _jit = numba.njit(cache=True, nogil=True)
 
 
 @_jit
-def crc16_of(data: bytes, start: int, end: int, table: np.ndarray) -> int:  # pragma: no cover - compiled
-    """CRC-16/UMTS of ``data[start:end]``."""
-    crc = 0
+def crc16_of(data: bytes, start: int, end: int, crc: int, table: np.ndarray) -> int:  # pragma: no cover
+    """CRC-16/UMTS of ``data[start:end]``, continuing ``crc`` (0 to start one)."""
     for i in range(start, end):
         crc = ((crc << 8) ^ table[((crc >> 8) ^ data[i]) & 0xFF]) & 0xFFFF
     return crc
@@ -48,9 +47,7 @@ def dxl2_train_ok(data: bytes, ids: bytes, length: int, table: np.ndarray) -> bo
             return False
         if data[p + 7] != 0x55:
             return False
-        crc = 0
-        for i in range(p, p + size - 2):
-            crc = ((crc << 8) ^ table[((crc >> 8) ^ data[i]) & 0xFF]) & 0xFFFF
+        crc = crc16_of(data, p, p + size - 2, 0, table)
         if data[p + size - 2] != (crc & 0xFF) or data[p + size - 1] != (crc >> 8):
             return False
     return True
@@ -75,8 +72,7 @@ def dxl2_fast_train_ok(data: bytes, ids: bytes, length: int, table: np.ndarray) 
         end = 8 + k * seg + seg - 2
         if data[8 + k * seg + 1] != ids[k]:
             return False
-        for i in range(pos, end):
-            crc = ((crc << 8) ^ table[((crc >> 8) ^ data[i]) & 0xFF]) & 0xFFFF
+        crc = crc16_of(data, pos, end, crc, table)
         if data[end] != (crc & 0xFF) or data[end + 1] != (crc >> 8):
             return False
         pos = end

@@ -2,11 +2,11 @@
 
 Packets are built, framed and checked by the SDK's own handlers (with the stuffing fixes of
 :mod:`smhw.drivers.sdk_fixes`), except the control cycle's Protocol 2.0 SYNC_WRITE and SYNC_READ:
-:mod:`smhw.drivers.fastpath` builds those in the SDK's exact bytes and files a healthy reply train
-itself; any other train still goes to the SDK's framing. This module decides which transactions
-to send, sizes their deadlines, and files the replies. Group reads: Protocol 2.0 SYNC_READ
-(FAST_SYNC_READ when every servo's firmware has it: X430/X540 45+, X330 46+), BULK_READ when the
-servos' layouts differ; Protocol 1.0 has no SYNC_READ, so BULK_READ.
+smhw.protocol's codec builds those in the SDK's exact bytes, and :mod:`smhw.drivers.fastpath`
+files a healthy reply train in one pass; any other train still goes to the SDK's framing. This
+module decides which transactions to send, sizes their deadlines, and files the replies. Group
+reads: Protocol 2.0 SYNC_READ (FAST_SYNC_READ when every servo's firmware has it: X430/X540 45+,
+X330 46+), BULK_READ when the servos' layouts differ; Protocol 1.0 has no SYNC_READ, so BULK_READ.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from dynamixel_sdk.protocol1_packet_handler import Protocol1PacketHandler
 from smhw.drivers.bus import Fail, Reply, ServoBus, StatusVerdict
 from smhw.drivers.collect import Layout, collect
 from smhw.drivers.errors import BusError, PortError
-from smhw.drivers.fastpath import dxl2_fast_train, dxl2_status_train, dxl2_sync_write
+from smhw.drivers.fastpath import dxl2_fast_train, dxl2_status_train
 from smhw.drivers.sdk_fixes import Protocol2Handler, p1_bulk_read_tx
 from smhw.drivers.url import COMMON_OPTIONS, Option, choice_option, int_option
 from smhw.protocol import dxl1, dxl2
@@ -189,8 +189,8 @@ class DynamixelBus(ServoBus):
     # -- group exchanges -------------------------------------------------------------------------
     def _xfer_sync_write(self, address: int, length: int, items: Sequence[tuple[int, bytes]]) -> None:
         if self._p2():
-            self.port.is_using = False
-            self.port.send(dxl2_sync_write(address, length, items))
+            params = dxl2.sync_write_params(address, length, items)
+            self.port.send(dxl2.encode_instruction(rd.BROADCAST_ID, rd.INST_SYNC_WRITE, params))
             return
         param: list[int] = []
         for servo, data in items:

@@ -26,6 +26,7 @@ fix, says it. The classes also inherit the matching built-in (``TimeoutError``, 
 from __future__ import annotations
 
 from collections.abc import Iterable
+from typing import ClassVar
 
 from smhw.errors import ConfigError, SmhwError
 from smhw.servos import UnknownRegisterError
@@ -77,50 +78,44 @@ def _where(servo: int | None, register: str | None, instruction: str | None) -> 
     return what
 
 
-class NoReplyError(BusError, TimeoutError):
+class _AfterTries(BusError):
+    """A transaction that failed on every try; subclasses say how and what to check."""
+
+    outcome: ClassVar[str]
+    default_hint: ClassVar[str]
+
+    def __init__(
+        self,
+        *,
+        servo: int,
+        instruction: str,
+        register: str | None = None,
+        tries: int = 1,
+        detail: str = "",
+    ) -> None:
+        self.tries = tries
+        hint = detail or self.default_hint
+        super().__init__(
+            f"{_where(servo, register, instruction)}: {self.outcome} after {tries} "
+            f"{'try' if tries == 1 else 'tries'}; {hint}",
+            servo=servo,
+            register=register,
+            instruction=instruction,
+        )
+
+
+class NoReplyError(_AfterTries, TimeoutError):
     """A servo sent no reply before the deadline, on every try."""
 
-    def __init__(
-        self,
-        *,
-        servo: int,
-        instruction: str,
-        register: str | None = None,
-        tries: int = 1,
-        detail: str = "",
-    ) -> None:
-        self.tries = tries
-        hint = detail or "check its ID, baud rate, power and cable"
-        super().__init__(
-            f"{_where(servo, register, instruction)}: no reply after {tries} "
-            f"{'try' if tries == 1 else 'tries'}; {hint}",
-            servo=servo,
-            register=register,
-            instruction=instruction,
-        )
+    outcome = "no reply"
+    default_hint = "check its ID, baud rate, power and cable"
 
 
-class CorruptReplyError(BusError):
+class CorruptReplyError(_AfterTries):
     """A reply arrived but was damaged (CRC/checksum mismatch, truncated, wrong length)."""
 
-    def __init__(
-        self,
-        *,
-        servo: int,
-        instruction: str,
-        register: str | None = None,
-        tries: int = 1,
-        detail: str = "",
-    ) -> None:
-        self.tries = tries
-        hint = detail or "noise on the line, a loose cable, or two servos sharing this ID"
-        super().__init__(
-            f"{_where(servo, register, instruction)}: corrupt reply after {tries} "
-            f"{'try' if tries == 1 else 'tries'}; {hint}",
-            servo=servo,
-            register=register,
-            instruction=instruction,
-        )
+    outcome = "corrupt reply"
+    default_hint = "noise on the line, a loose cable, or two servos sharing this ID"
 
 
 class ServoStatusError(BusError):

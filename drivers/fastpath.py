@@ -1,14 +1,14 @@
-"""The control cycle's hot path: group packets built and reply trains checked in a few bytes
-operations instead of the vendor SDKs' per-byte list code.
+"""The control cycle's hot path: reply trains checked in one pass, and register fields encoded in
+one call, instead of the vendor SDKs' per-byte list code.
 
 Why: at 1 Mbps a 6-servo cycle leaves the host about 150 µs between the last reply and the next
 request before the loop falls below 90 % of the wire's bound, and the SDKs spend most of that
-building lists and summing checksums byte by byte. The bytes here are exactly the SDKs' (tests
-compare them with the SDK's own packets, byte stuffing included). A reply train is accepted only
-when it is precisely what a healthy bus sends — every reply present, in request order, its
-header, length, instruction and checksum right, nothing left over; anything else returns None and
-the driver hands the bytes to the SDK's own ``rxPacket`` framing, which sorts out lost, damaged
-and reordered replies servo by servo.
+building lists and summing checksums byte by byte. The drivers build the cycle's requests with
+smhw.protocol's codecs, whose bytes are the SDKs' (tests/drivers/test_fastpath.py compares them,
+byte stuffing included). A reply train is accepted only when it is precisely what a healthy bus
+sends — every reply present, in request order, its header, length, instruction and checksum
+right, nothing left over; anything else returns None and the driver hands the bytes to the SDK's
+own ``rxPacket`` framing, which sorts out lost, damaged and reordered replies servo by servo.
 """
 
 from __future__ import annotations
@@ -17,18 +17,9 @@ from collections.abc import Callable, Sequence
 from functools import cache, partial
 from types import ModuleType
 
-from smhw.protocol.dxl2 import encode_instruction
+from smhw.protocol.feetech import checksum as feetech_checksum
 from smhw.protocol.fields import ByteOrder, pack_raw, unpack_raw
 from smhw.servos import Register
-
-DXL2_STATUS_HEAD = b"\xff\xff\xfd\x00"
-DXL2_STATUS = 0x55
-DXL2_SYNC_WRITE = 0x83
-DXL2_BROADCAST = 0xFE
-FEETECH_HEAD = b"\xff\xff"
-FEETECH_BROADCAST = 0xFE
-FEETECH_SYNC_WRITE = 0x83
-FEETECH_SYNC_READ = 0x82
 
 Replies = dict[int, tuple[bytes, int]]
 """Servo ID -> (data bytes, error/status byte), as the drivers file replies."""
@@ -66,21 +57,6 @@ def field_decoder(reg: Register, byteorder: ByteOrder) -> Callable[[bytes], int]
 
 
 # -- Dynamixel Protocol 2.0 -------------------------------------------------------------------------
-def dxl2_sync_write(address: int, length: int, items: Sequence[tuple[int, bytes]]) -> bytes:
-    """The SYNC_WRITE packet (broadcast ID, stuffed, CRC) for ``items`` of (ID, ``length`` bytes)."""
-    body = bytearray((DXL2_SYNC_WRITE, address & 0xFF, address >> 8, length & 0xFF, length >> 8))
-    for servo, data in items:
-        body.append(servo)
-        body += data
-    if b"\xff\xff\xfd" in body or len(body) > 1000:  # stuffing or an oversized packet: the codec
-        return encode_instruction(DXL2_BROADCAST, body[0], bytes(body[1:]))
-    n = len(body) + 2
-    packet = bytes((0xFF, 0xFF, 0xFD, 0x00, DXL2_BROADCAST, n & 0xFF, n >> 8)) + body
-    k = kernels()
-    crc = k.crc16_of(packet, 0, len(packet), k.CRC_TABLE)
-    return packet + bytes((crc & 0xFF, crc >> 8))
-
-
 def dxl2_status_train(buf: bytes | bytearray, ids: Sequence[int], length: int) -> Replies | None:
     """The replies of a SYNC_READ of ``length`` bytes from ``ids``, if ``buf`` is exactly their
     unstuffed status packets in order with good CRCs; otherwise None."""
@@ -115,27 +91,6 @@ def dxl2_fast_train(buf: bytes | bytearray, ids: Sequence[int], length: int) -> 
 
 
 # -- Feetech SCS/STS ----------------------------------------------------------------------------------
-def feetech_checksum(body: bytes | bytearray) -> int:
-    """The Feetech checksum: the inverted low byte of the sum of ID through the last parameter."""
-    return ~sum(body) & 0xFF
-
-
-def feetech_sync_write(address: int, length: int, items: Sequence[tuple[int, bytes]]) -> bytes:
-    """The SYNC_WRITE packet (broadcast ID, checksum) for ``items`` of (ID, ``length`` bytes)."""
-    params = bytearray((address, length))
-    for servo, data in items:
-        params.append(servo)
-        params += data
-    body = bytes((FEETECH_BROADCAST, len(params) + 2, FEETECH_SYNC_WRITE)) + params
-    return FEETECH_HEAD + body + bytes((feetech_checksum(body),))
-
-
-def feetech_sync_read(address: int, length: int, ids: Sequence[int]) -> bytes:
-    """The SYNC_READ request (broadcast ID, checksum) for ``length`` bytes at ``address``."""
-    body = bytes((FEETECH_BROADCAST, len(ids) + 4, FEETECH_SYNC_READ, address, length, *ids))
-    return FEETECH_HEAD + body + bytes((feetech_checksum(body),))
-
-
 def feetech_status_train(buf: bytes | bytearray, ids: Sequence[int], length: int) -> Replies | None:
     """The replies of a SYNC_READ of ``length`` bytes from ``ids``, if ``buf`` is exactly their
     status packets in order with good checksums; otherwise None."""
@@ -147,7 +102,7 @@ def feetech_status_train(buf: bytes | bytearray, ids: Sequence[int], length: int
     pos = 0
     for servo in ids:
         end = pos + size
-        if data[pos : pos + 2] != FEETECH_HEAD or data[pos + 2] != servo or data[pos + 3] != length + 2:
+        if data[pos : pos + 2] != b"\xff\xff" or data[pos + 2] != servo or data[pos + 3] != length + 2:
             return None
         if data[end - 1] != feetech_checksum(data[pos + 2 : end - 1]):
             return None

@@ -1,8 +1,8 @@
 """Feetech buses (STS series, little-endian; SCS series, big-endian) on ``scservo_sdk``.
 
 The SDK's packet handler frames, checksums and parses the packets (the control cycle's SYNC_WRITE
-and SYNC_READ are built in its exact bytes by :mod:`smhw.drivers.fastpath`, which also files a
-healthy reply train; anything else goes to the SDK's framing), but its word helpers read a
+and SYNC_READ are built in its exact bytes by smhw.protocol's codec, and a healthy reply train is
+filed by :mod:`smhw.drivers.fastpath`; anything else goes to the SDK's framing), but its word helpers read a
 process-wide byte order (``SCS_END``, defect F1). This driver only uses the byte-level calls and
 packs each field in its servo's own byte order (from the model), so STS and SCS servos work in
 one process, even on one bus, whatever anyone else sets ``SCS_END`` to.
@@ -22,7 +22,7 @@ from scservo_sdk.protocol_packet_handler import protocol_packet_handler
 from smhw.drivers.bus import Fail, Reply, ServoBus, StatusVerdict
 from smhw.drivers.collect import Layout, collect
 from smhw.drivers.errors import PortError
-from smhw.drivers.fastpath import feetech_status_train, feetech_sync_read, feetech_sync_write
+from smhw.drivers.fastpath import feetech_status_train
 from smhw.drivers.url import COMMON_OPTIONS, Option
 from smhw.protocol import feetech
 from smhw.servos import ServoModel
@@ -145,8 +145,8 @@ class FeetechBus(ServoBus):
 
     # -- group exchanges -------------------------------------------------------------------------
     def _xfer_sync_write(self, address: int, length: int, items: Sequence[tuple[int, bytes]]) -> None:
-        self.port.is_using = False
-        self.port.send(feetech_sync_write(address, length, items))
+        params = feetech.sync_write_params(address, length, items)
+        self.port.send(feetech.encode_instruction(sd.BROADCAST_ID, sd.INST_SYNC_WRITE, params))
 
     def _xfer_group_read(
         self, requests: Sequence[tuple[int, int, int]], fast: bool
@@ -161,11 +161,12 @@ class FeetechBus(ServoBus):
             else:
                 out[servo] = self._xfer_read(servo, address, length)
         for (address, length), ids in groups.items():
-            port.is_using = False
             key = (address, length, tuple(ids))
             packet = self._sync_read_packets.get(key)
             if packet is None:
-                packet = self._sync_read_packets[key] = feetech_sync_read(address, length, ids)
+                params = feetech.sync_read_params(address, length, ids)
+                packet = feetech.encode_instruction(sd.BROADCAST_ID, sd.INST_SYNC_READ, params)
+                self._sync_read_packets[key] = packet
             port.send(packet)
             total = len(ids) * (STATUS_OVERHEAD + length)
             port.expect(total, len(ids))

@@ -1,5 +1,6 @@
-"""The control cycle's fast path (smhw.drivers.fastpath): the SDKs' exact bytes out, healthy reply
-trains in, and everything else handed back to the SDK's framing."""
+"""The control cycle's fast path: the SDKs' exact bytes out (smhw.protocol's codecs, as the drivers
+send them), healthy reply trains in (smhw.drivers.fastpath), and everything else handed back to
+the SDK's framing."""
 
 from __future__ import annotations
 
@@ -10,21 +11,21 @@ from hypothesis import strategies as st
 from scservo_sdk.protocol_packet_handler import protocol_packet_handler
 
 from smhw.drivers import dynamixel, open_bus
+from smhw.drivers.bus import ServoBus
+from smhw.drivers.dynamixel import DynamixelBus
 from smhw.drivers.fastpath import (
     dxl2_fast_train,
     dxl2_status_train,
-    dxl2_sync_write,
     feetech_status_train,
-    feetech_sync_read,
-    feetech_sync_write,
     field_decoder,
     field_encoder,
 )
+from smhw.drivers.feetech import FeetechBus
 from smhw.drivers.port import DriverPort
 from smhw.drivers.sdk_fixes import Protocol2Handler
 from smhw.protocol import dxl2
 from smhw.protocol.fields import pack_raw, unpack_raw
-from smhw.servos import MODELS
+from smhw.servos import MODELS, get_model
 from smhw.sim import sim_bus
 
 
@@ -66,6 +67,13 @@ def sdk_bytes(send: object) -> bytes:
     return packet
 
 
+def driver_bytes(bus: ServoBus, send: object) -> bytes:
+    """The first packet ``send(bus)`` puts on ``bus``'s Capture transport."""
+    send(bus)  # type: ignore[operator]
+    assert isinstance(bus.transport, Capture)
+    return bus.transport.written[0]
+
+
 items_st = st.lists(
     st.tuples(st.integers(0, 252), st.binary(min_size=4, max_size=4)), min_size=1, max_size=20
 ).map(lambda xs: list({i: d for i, d in xs}.items()))
@@ -76,14 +84,15 @@ items_st = st.lists(
 def test_dxl2_sync_write_is_the_sdks_packet(items: list[tuple[int, bytes]], address: int) -> None:
     param = [b for servo, data in items for b in (servo, *data)]
     want = sdk_bytes(lambda port: Protocol2Handler().syncWriteTxOnly(port, address, 4, param, len(param)))
-    assert dxl2_sync_write(address, 4, items) == want
+    got = driver_bytes(DynamixelBus(Capture()), lambda bus: bus._xfer_sync_write(address, 4, items))
+    assert got == want
 
 
 def test_dxl2_sync_write_stuffs_like_the_fixed_sdk() -> None:
     items = [(1, b"\xff\xff\xfd\x00"), (2, b"\x00\xff\xff\xfd")]
     param = [b for servo, data in items for b in (servo, *data)]
     want = sdk_bytes(lambda port: Protocol2Handler().syncWriteTxOnly(port, 116, 4, param, len(param)))
-    got = dxl2_sync_write(116, 4, items)
+    got = driver_bytes(DynamixelBus(Capture()), lambda bus: bus._xfer_sync_write(116, 4, items))
     assert got == want
     assert got.count(b"\xff\xff\xfd\xfd") == 2  # both runs stuffed
 
@@ -95,12 +104,14 @@ def test_feetech_packets_are_the_sdks(items: list[tuple[int, bytes]], address: i
     ids = [servo for servo, _ in items]
     param = [b for servo, data in items for b in (servo, *data)]
     ph = protocol_packet_handler()
-    assert feetech_sync_write(address, length, items) == sdk_bytes(
-        lambda port: ph.syncWriteTxOnly(port, address, length, param, len(param))
-    )
-    assert feetech_sync_read(address, length, ids) == sdk_bytes(
-        lambda port: ph.syncReadTx(port, address, length, ids, len(ids))
-    )
+    got = driver_bytes(FeetechBus(Capture()), lambda bus: bus._xfer_sync_write(address, length, items))
+    assert got == sdk_bytes(lambda port: ph.syncWriteTxOnly(port, address, length, param, len(param)))
+    reader = FeetechBus(Capture())
+    for servo in ids:
+        reader._models[servo] = get_model("sts3215")
+    requests = [(servo, address, length) for servo in ids]
+    got = driver_bytes(reader, lambda bus: bus._xfer_group_read(requests, False))
+    assert got == sdk_bytes(lambda port: ph.syncReadTx(port, address, length, ids, len(ids)))
 
 
 def dxl2_train(ids: list[int], values: list[bytes]) -> bytes:
