@@ -208,6 +208,11 @@ class ServoBus(ABC):
         """Put one PING on the wire without waiting; returns the length of one reply."""
         raise UnsupportedError(f"servo {servo}: {type(self).__name__} cannot count ping replies", servo=servo)
 
+    def group_read_bytes(self, servos: int, length: int) -> int:
+        """Bytes on the wire, request and replies, of one group read of ``length`` bytes from
+        ``servos`` servos (return delays not counted): what a caller budgets wire time with."""
+        raise UnsupportedError(f"{type(self).__name__} does not say what a group read costs")
+
     def _status_parser(self) -> Any:
         """A smhw.protocol host-side StatusParser for this bus's framing."""
         raise UnsupportedError(f"{type(self).__name__} has no status parser")

@@ -48,6 +48,8 @@ P2_LAYOUT = Layout(id_at=4, error_at=8, data_at=9, success=rd.COMM_SUCCESS, corr
 P1_LAYOUT = Layout(id_at=2, error_at=4, data_at=5, success=rd.COMM_SUCCESS, corrupt=rd.COMM_RX_CORRUPT)
 P2_STATUS_OVERHEAD = 11  # header 4, ID, LEN 2, INST, ERR, CRC 2
 P1_STATUS_OVERHEAD = 6  # header 2, ID, LEN, ERR, CHK
+P2_SYNC_READ_OVERHEAD = 14  # header 4, ID, LEN 2, INST, address 2, length 2, CRC 2; + 1 per ID
+P1_BULK_READ_OVERHEAD = 7  # header 2, ID, LEN, INST, 0x00, CHK; + 3 per servo (length, ID, address)
 P2_PING_REPLY = 14
 BROADCAST_SLOT_MS = 3.0
 """Time allowed per possible ID for broadcast-ping replies, on top of their bytes (the SDK's
@@ -333,6 +335,11 @@ class DynamixelBus(ServoBus):
         self._comm(self.ph.txPacket(self.port, self._packet(servo, rd.INST_PING)), "PING")
         self.port.is_using = False
         return P2_PING_REPLY if self._p2() else P1_STATUS_OVERHEAD
+
+    def group_read_bytes(self, servos: int, length: int) -> int:
+        if self._p2():  # SYNC_READ
+            return P2_SYNC_READ_OVERHEAD + servos + servos * (P2_STATUS_OVERHEAD + length)
+        return P1_BULK_READ_OVERHEAD + 3 * servos + servos * (P1_STATUS_OVERHEAD + length)
 
     def _status_parser(self) -> Any:
         return dxl2.StatusParser() if self._p2() else dxl1.StatusParser()

@@ -39,6 +39,7 @@ ALARM_BITS = {
 
 LAYOUT = Layout(id_at=2, error_at=4, data_at=5, success=sd.COMM_SUCCESS, corrupt=sd.COMM_RX_CORRUPT)
 STATUS_OVERHEAD = 6  # FF FF ID LEN ERR CHK
+SYNC_READ_OVERHEAD = 8  # FF FF ID LEN INST address length CHK; + 1 per ID
 BROADCAST_SLOT_MS = 3.0
 """Time allowed per possible ID for broadcast-ping replies (LeRobot's and the SDKs' allowance)."""
 SYNC_READ_PROTOCOLS = ("sts",)
@@ -207,6 +208,9 @@ class FeetechBus(ServoBus):
         self._comm(self.ph.txPacket(self.port, self._packet(servo, sd.INST_PING)), "PING")
         self.port.is_using = False
         return STATUS_OVERHEAD
+
+    def group_read_bytes(self, servos: int, length: int) -> int:
+        return SYNC_READ_OVERHEAD + servos + servos * (STATUS_OVERHEAD + length)
 
     def _status_parser(self) -> Any:
         return feetech.StatusParser()

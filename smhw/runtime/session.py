@@ -34,7 +34,7 @@ from typing import Literal, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from smhw.drivers import BusError, GroupRead, PortError
+from smhw.drivers import BusError, GroupRead, PortError, UnsupportedError
 from smhw.errors import ConfigError
 from smhw.model.chains import Body
 from smhw.model.controller import Controller
@@ -216,12 +216,7 @@ class Session:
             )
             for link in self._links
         }
-        self._slow = {
-            link.name: _slow_slots(
-                (groups := _slow_groups(puppet, link)), link.ids, _slow_chunk(puppet, link, groups, self.dt)
-            )
-            for link in self._links
-        }
+        self._slow = {link.name: _slow_schedule(puppet, link, self.dt) for link in self._links}
         self.recorder: RuntimeRecorder | None = None
         self.hooks: list[CycleHook] = []
         self._show_k0 = 0
@@ -847,9 +842,9 @@ def _slow_slots(
     return [(names, part) for names in groups for part in parts]
 
 
-def _slow_chunk(puppet: Puppet, link: Link, groups: Sequence[tuple[str, ...]], period: float) -> int:
-    """How many servos one slow read may cover so that it takes at most :data:`SLOW_BUDGET` of the
-    period on the wire (at least 1).
+def _slow_schedule(puppet: Puppet, link: Link, period: float) -> list[tuple[tuple[str, ...], frozenset[int]]]:
+    """The bus's slow reads as slots (:func:`_slow_slots`) of as many servos as one read can cover
+    in at most :data:`SLOW_BUDGET` of the period on the wire (at least 1).
 
     Why: a slow read of every servo at once is a whole extra group transaction in one cycle (4
     Dynamixels' voltage and temperature: ~0.75 ms at 1 Mbps, more than a 500 Hz cycle's slack), so
@@ -857,27 +852,24 @@ def _slow_chunk(puppet: Puppet, link: Link, groups: Sequence[tuple[str, ...]], p
     the window has a cycle for every chunk; when it has not (a fast loop, a long chain, a small
     ``slow_every``), the schedule takes longer rather than make a cycle late.
     """
+    groups = _slow_groups(puppet, link)
     if not groups or not link.servos:
-        return 1
+        return _slow_slots(groups, link.ids, 1)
     model = puppet.servos[link.servos[0]].model
     spec = puppet.buses[link.name]
     delay = spec.return_delay if isinstance(spec.return_delay, float) else 0.0
     data = max(sum(model.register(name).size for name in names) for names in groups)
-    if model.protocol == "dxl2":
-        request, per_servo, reply = 14, 1, 11
-    elif model.protocol == "dxl1":
-        request, per_servo, reply = 7, 3, 6  # BULK_READ
-    else:
-        request, per_servo, reply = 8, 1, 6
-    byte = 10.0 / spec.baud
     budget = SLOW_BUDGET * period
     n = 1
-    while n < len(link.servos):
-        wire = (request + (n + 1) * (per_servo + reply + data)) * byte + (n + 1) * delay
-        if wire > budget:
-            break
-        n += 1
-    return n
+    try:
+        while n < len(link.servos):
+            wire = link.bus.group_read_bytes(n + 1, data) * 10.0 / spec.baud + (n + 1) * delay
+            if wire > budget:
+                break
+            n += 1
+    except UnsupportedError:  # a plugin driver that does not say: one servo at a time
+        n = 1
+    return _slow_slots(groups, link.ids, n)
 
 
 def _slow_groups(puppet: Puppet, link: Link) -> list[tuple[str, ...]]:

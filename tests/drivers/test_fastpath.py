@@ -258,3 +258,25 @@ def test_fast_sync_read_on_the_simulator_uses_the_fast_train(monkeypatch: pytest
         want = {i: sim.servo(i).get("present_position") for i in (1, 2, 3)}
         assert dict(got) == want and not got.failures
         assert filed == [True]
+
+
+@pytest.mark.parametrize(
+    ("model", "options", "register"),
+    [
+        ("xl430-w250", {"fast_sync_read": "off"}, "present_position"),
+        ("ax-12a", {"protocol": 1}, "present_position"),
+        ("sts3215", {}, "present_position"),
+    ],
+)
+def test_group_read_bytes_is_what_the_wire_carries(
+    model: str, options: dict[str, object], register: str
+) -> None:
+    sim = sim_bus({i: model for i in (1, 2, 3)}, return_delay=0)
+    bus = open_bus(sim, **options)
+    for i in (1, 2, 3):
+        bus.ping(i)
+    bus.sync_read(register, [1, 2, 3])
+    before = sim.stats.host_bytes + sim.stats.servo_bytes
+    bus.sync_read(register, [1, 2, 3])
+    carried = sim.stats.host_bytes + sim.stats.servo_bytes - before
+    assert bus.group_read_bytes(3, get_model(model).register(register).size) == carried
