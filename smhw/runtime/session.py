@@ -406,7 +406,8 @@ class Session:
                 self.cycle(k)
                 if progress is not None:
                     progress(self, self._t(k), self.duration)
-                pacer.idle(self.slack())
+                if pacer.enabled:  # real time only: no clock reading for nothing on a virtual clock
+                    pacer.idle(self.slack())
         except BaseException:
             self.reason = "error"
             log.exception("runtime error; ending torque-safe")
