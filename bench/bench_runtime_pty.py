@@ -176,6 +176,7 @@ def main() -> int:
     )
     missed = sum(s.missed_reads for s in result.servos)
     row("position reads missed, faults, clamps", "-", f"{missed}, {len(result.faults)}, {result.clamps}")
+    row("slow-register reads postponed (no time left in their cycle)", "-", str(result.slow_postponed))
     row("worst tracking error", "-", f"{np.degrees(max(s.worst_tracking for s in result.servos)):.2f} deg")
     print()
     print(f"stop: {result.reason}, {result.policy}; torque on at end: {list(result.torque_on_at_end)}")

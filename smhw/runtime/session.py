@@ -8,7 +8,8 @@ Lifecycle (docs/runtime.md):
    motion profiles are turned off (the runtime streams goals), goal = present, torque on;
 3. ramp in: a minimum-jerk move in servo space from the present pose to the show's start pose
    (the body's rest pose, the pose ``smhw generate`` starts from), at least ``ramp_time`` long;
-4. the show: each cycle reads, steps the model to the cycle's time, writes (:meth:`Session.cycle`);
+4. the show: each cycle reads (slow registers too when the cycle has time for them), steps the
+   model to the cycle's time, writes (:meth:`Session.cycle`);
 5. stop (end of the show, Ctrl-C, a fault): the policy ``rest`` ramps to the rest pose and turns
    torque off, ``hold`` keeps the last pose, ``off`` turns torque off at once; a second Ctrl-C
    during a ramp turns torque off at once; the ports are closed.
@@ -25,6 +26,7 @@ import math
 import signal
 import threading
 import time
+from collections import deque
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -137,6 +139,8 @@ class PlayResult:
     wall: float
     recording: Path | None
     rows: int
+    slow_postponed: int = 0
+    """Cycles in which a due slow-register read waited because the cycle had no time left for it."""
 
     @property
     def clamps(self) -> int:
@@ -150,7 +154,66 @@ class _Read:
     positions: dict[int, int] = field(default_factory=dict)
     failed: dict[int, str] = field(default_factory=dict)
     alarms: dict[int, tuple[str, ...]] = field(default_factory=dict)
-    slow: dict[str, dict[int, int]] = field(default_factory=dict)
+    slow: _Slow | None = None
+
+
+@dataclass
+class _Slow:
+    """What one bus's slow read gave (registers by name, by ID)."""
+
+    values: dict[str, dict[int, int]] = field(default_factory=dict)
+    error: BaseException | None = None
+    """A failure of the slow read itself (the position read went through)."""
+
+
+class _Recent:
+    """What a recurring step took lately: the median of the last :data:`SLOW_HISTORY`, with margin."""
+
+    def __init__(self) -> None:
+        self._took: deque[float] = deque(maxlen=SLOW_HISTORY)
+
+    def add(self, seconds: float) -> None:
+        self._took.append(seconds)
+
+    def expected(self) -> float:
+        """s, with :data:`SLOW_MARGIN` (0 until something has been timed)."""
+        if not self._took:
+            return 0.0
+        return SLOW_MARGIN * sorted(self._took)[len(self._took) // 2]
+
+
+class _SlowQueue:
+    """One bus's slow reads that came due and wait for a cycle with time for them.
+
+    Why: a slow read is a second transaction in its cycle (on a USB adapter or a pty, a second
+    round trip of ~0.5 ms). It runs right after the position read, when the wire is free, but only
+    if the time left before the next deadline covers what such reads and the rest of a cycle took
+    lately: a cycle whose read ran long is not pushed into an overrun. A read that has waited
+    ``patience`` cycles runs anyway, so the watchdog's slow checks keep a bounded delay.
+    """
+
+    def __init__(self, patience: int) -> None:
+        self.patience = max(1, patience)
+        self.due: deque[tuple[int, int]] = deque()
+        """(slot, cycle it came due), oldest first."""
+        self.cost = _Recent()
+        self.postponed = 0
+        """Cycles in which a waiting read did not fit."""
+
+    def add(self, slot: int, k: int) -> None:
+        if all(s != slot for s, _ in self.due):
+            self.due.append((slot, k))
+
+    def next(self, k: int, left: float) -> int | None:
+        """The slot to read now with ``left`` s to spare in this cycle, or None (wait)."""
+        if not self.due:
+            return None
+        slot, since = self.due[0]
+        if k - since >= self.patience or left >= self.cost.expected():
+            self.due.popleft()
+            return slot
+        self.postponed += 1
+        return None
 
 
 class Session:
@@ -217,6 +280,9 @@ class Session:
             for link in self._links
         }
         self._slow = {link.name: _slow_schedule(puppet, link, self.dt) for link in self._links}
+        self._slow_queue = {link.name: _SlowQueue(self.spec.slow_every) for link in self._links}
+        self._rest_of_cycle = _Recent()
+        """What a cycle takes after its read phase (model, write, record)."""
         self.recorder: RuntimeRecorder | None = None
         self.hooks: list[CycleHook] = []
         self._show_k0 = 0
@@ -457,8 +523,13 @@ class Session:
         wd = self.watchdog
         assert wd is not None
         wd.at(t, k)
-        slow_due = self._slow_due(k)
-        reads = self.lockstep.run(lambda link: self._read(link, slow_due))
+        slot = self._slow_due(k)
+        if slot is not None:
+            for link in self._links:
+                if slot < len(self._slow[link.name]):
+                    self._slow_queue[link.name].add(slot, k)
+        reads = self.lockstep.run(lambda link: self._read(link, k))
+        read_end = self.clock.now()
         self._take_reads(reads, k)
         self._react()
         if self.phase == "ramp-in" and t >= -1e-9:
@@ -496,6 +567,7 @@ class Session:
                 self._bus_failed(link, out.error, "write")
         self._last = (row, q_cmd.copy())
         self._record(row, q_cmd, hook_values)
+        self._rest_of_cycle.add(self.clock.now() - read_end)
         if self.phase == "done":
             self._finish()
 
@@ -634,7 +706,8 @@ class Session:
                 return g
         return None
 
-    def _read(self, link: Link, slow: int | None) -> _Read:
+    def _read(self, link: Link, k: int) -> _Read:
+        """Present positions (and alarms), then a waiting slow read if this cycle has time for it."""
         out = _Read()
         ids = [link.ids[j] for j, i in enumerate(link.servos) if self.active[i]]
         off = self._disable.pop(link.name, None)
@@ -649,20 +722,35 @@ class Session:
         for sid in r.alerts:
             with contextlib.suppress(BusError):
                 out.alarms[sid] = link.bus.hardware_errors(sid)
-        slots = self._slow[link.name]
-        if slow is not None and slow < len(slots):
-            names, chunk = slots[slow]
-            good = [sid for sid in ids if sid in r and sid in chunk]
-            if good:
-                g = link.bus.sync_read(names, good) if len(names) > 1 else None
-                if g is not None:
-                    for sid, values in g.items():
-                        for name, v in values.items():
-                            out.slow.setdefault(name, {})[sid] = v
-                else:
-                    single = link.bus.sync_read(names[0], good)
-                    out.slow[names[0]] = dict(single)
+        queue = self._slow_queue[link.name]
+        if queue.due:
+            # a simulated bus's own time: on the virtual clock the buses of a phase run in turn
+            virtual = link.sim is not None and isinstance(self.clock, VirtualClock)
+            own = link.sim.clock if virtual and link.sim is not None else self.clock
+            began = own.now()
+            left = self.ticker.deadline(k + 1) - began - self._rest_of_cycle.expected()
+            slot = queue.next(k, left)
+            if slot is not None:
+                out.slow = _Slow()
+                try:
+                    # only servos that answered just now: a silent one would cost timeouts
+                    self._read_slow(link, slot, [sid for sid in ids if sid in r], out.slow.values)
+                except Exception as exc:  # reported like a failed read; the positions are good
+                    out.slow.error = exc
+                queue.cost.add(own.now() - began)
         return out
+
+    def _read_slow(self, link: Link, slot: int, answered: list[int], into: dict[str, dict[int, int]]) -> None:
+        names, chunk = self._slow[link.name][slot]
+        good = [sid for sid in answered if sid in chunk]
+        if not good:
+            return
+        if len(names) > 1:
+            for sid, values in link.bus.sync_read(names, good).items():
+                for name, v in values.items():
+                    into.setdefault(name, {})[sid] = v
+        else:
+            into[names[0]] = dict(link.bus.sync_read(names[0], good))
 
     def _write(self, link: Link, goals: NDArray[np.int64]) -> None:
         values = {link.ids[j]: int(goals[i]) for j, i in enumerate(link.servos) if self.active[i]}
@@ -696,24 +784,33 @@ class Session:
                     self._failed(i, wd.position(i, False, value.failed.get(sid, "")))
                 if value.alarms and sid in value.alarms:
                     self._failed(i, wd.alarms(i, value.alarms[sid]))
-                if value.slow:
-                    self._take_slow(i, sid, value.slow)
+            if value.slow is not None:
+                self._take_slow(link, value.slow)
 
-    def _take_slow(self, i: int, sid: int, slow: Mapping[str, Mapping[int, int]]) -> None:
+    def _take_slow(self, link: Link, out: _Slow) -> None:
+        if out.error is not None:
+            self._bus_failed(link, out.error, "slow read")
+        slow = out.values
+        if not slow:
+            return
         wd = self.watchdog
         assert wd is not None
-        model = self.puppet.servos[i].model
-        for role, judge in (
-            ("present_temperature", wd.temperature),
-            ("present_voltage", wd.voltage),
-        ):
-            reg = model.role(role)
+        for j, i in enumerate(link.servos):
+            if not self.active[i]:
+                continue
+            sid = link.ids[j]
+            model = self.puppet.servos[i].model
+            for role, judge in (
+                ("present_temperature", wd.temperature),
+                ("present_voltage", wd.voltage),
+            ):
+                reg = model.role(role)
+                if reg is not None and sid in slow.get(reg.name, {}):
+                    raw = slow[reg.name][sid]
+                    self._failed(i, judge(i, raw * reg.scale if reg.scale else float(raw)))
+            reg = model.role("torque_enable")
             if reg is not None and sid in slow.get(reg.name, {}):
-                raw = slow[reg.name][sid]
-                self._failed(i, judge(i, raw * reg.scale if reg.scale else float(raw)))
-        reg = model.role("torque_enable")
-        if reg is not None and sid in slow.get(reg.name, {}):
-            self._failed(i, wd.torque(i, slow[reg.name][sid] != 0))
+                self._failed(i, wd.torque(i, slow[reg.name][sid] != 0))
 
     def _bus_failed(self, link: Link, error: BaseException, what: str) -> None:
         wd = self.watchdog
@@ -799,6 +896,7 @@ class Session:
             wall=wall,
             recording=self.recorder.path if self.recorder is not None else None,
             rows=self.recorder.rows if self.recorder is not None else 0,
+            slow_postponed=sum(q.postponed for q in self._slow_queue.values()),
         )
 
     def close(self) -> None:
@@ -829,6 +927,10 @@ def warm_up(body: Body, targets: Sequence[Target]) -> None:
 
 SLOW_BUDGET = 0.2
 """Share of a cycle's period one slow read may take on the wire."""
+SLOW_MARGIN = 1.5
+"""A waiting slow read runs when the time left is this many times the median of recent ones."""
+SLOW_HISTORY = 16
+"""How many recent slow reads of a bus that median is taken over."""
 
 
 def _slow_slots(

@@ -35,6 +35,7 @@ def print_summary(result: PlayResult, console: Console) -> None:
         f"worst {t.max_error * ms:.3f} ms; work per cycle mean {t.mean_work * ms:.2f} ms, "
         f"max {t.max_work * ms:.2f} ms",
         f"faults {len(result.faults)}, clamped goals {result.clamps}"
+        + (f", slow reads postponed {result.slow_postponed} times" if result.slow_postponed else "")
         + (f", recording {result.recording} ({result.rows} rows)" if result.recording else ""),
     ]
     for line in lines:

@@ -102,7 +102,10 @@ def test_an_unplugged_servo_stops_the_show_within_the_watchdog_window(
         2,
         "no reply",
     )
-    assert hook.cycle is not None and 0 < event.cycle - hook.cycle <= 5
+    # each failed read waits out its timeouts, so the cycles after the unplug overrun and run every
+    # other deadline: the fault is seen by the first cycle that runs once the window has passed
+    window = p.runtime.watchdog.missed_cycles
+    assert hook.cycle is not None and window <= event.cycle - hook.cycle <= window + 1
     assert "elbow (arm.elbow; bus 'main', id 2): no reply" in str(event)
     assert event.t - 0.06 < result.show_time <= event.t  # the show stopped as soon as it was seen
     # the others ramped to rest and went limp; the elbow is not written after it failed

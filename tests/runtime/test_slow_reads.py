@@ -3,15 +3,19 @@ period: each servo once every ``slow_every`` cycles, no cycle carrying a whole b
 
 from __future__ import annotations
 
+import itertools
+import math
 from collections import Counter
 from pathlib import Path
 
 import pytest
 
+import smhw.runtime.session as session_module
+from smhw.model.targets import load_targets
 from smhw.runtime import Puppet, Session, load_puppet
-from smhw.runtime.session import _slow_slots
+from smhw.runtime.session import SLOW_MARGIN, _slow_slots, _SlowQueue
 
-from .conftest import ARM, SIGNER, sims_for
+from .conftest import ARM, REACH, SIGNER, sims_for
 
 GROUPS = [("present_input_voltage", "present_temperature"), ("torque_enable",)]
 
@@ -50,3 +54,76 @@ def test_at_100_hz_a_whole_arm_fits_one_read() -> None:
     for link in session.links:
         sizes = {len(chunk) for _, chunk in session._slow[link.name]}
         assert sizes == {len(link.ids)}  # 10 ms leaves room for all of them at once
+
+
+# -- the slow reads run in the slack after the write ------------------------------------------------
+
+
+def test_a_queued_read_waits_for_time_left_then_runs_anyway() -> None:
+    q = _SlowQueue(patience=4)
+    q.add(0, k=10)
+    q.add(0, k=11)  # already waiting: not queued twice
+    assert list(q.due) == [(0, 10)]
+    assert q.next(10, left=0.0) == 0  # nothing timed yet: it runs, and is timed
+    q.cost.add(0.0004)
+    q.add(1, k=12)
+    assert q.cost.expected() == pytest.approx(SLOW_MARGIN * 0.0004)
+    assert q.next(12, left=0.0005) is None  # 0.5 ms left < 1.5 x 0.4 ms: it waits
+    assert q.next(13, left=0.0007) == 1  # enough left
+    q.add(0, k=20)
+    assert [q.next(k, left=0.0) for k in range(20, 25)] == [None, None, None, None, 0]  # patience 4
+    assert q.postponed == 5
+
+
+def test_a_cycle_whose_read_ran_long_leaves_its_slow_read_to_the_next(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """One position reply 1.2 ms late in a cycle with a slow read waiting (500 Hz, virtual clock):
+    the 0.3 ms slow read no longer fits before the next deadline, so it runs one cycle later and
+    nothing overruns; run when due, as before, it makes that cycle overrun."""
+    p = tmp_path / "arm.toml"
+    p.write_text(ARM.read_text().replace("slow_every = 5", "slow_every = 50"))
+    puppet = load_puppet(p)
+    targets = load_targets(REACH, puppet.body)
+
+    def run(at_once: bool) -> tuple[Session, int, list[tuple[int, int]]]:
+        if at_once:  # no estimate holds a read back
+            monkeypatch.setattr(session_module._Recent, "expected", lambda self: -math.inf)
+        sims, _ = sims_for(puppet)
+        session = Session(puppet, sims, rate=500)
+        (link,) = session.links
+        position = session._names["main"][0]
+        inner = link.bus.sync_read
+        late: list[int] = []
+        slow: list[tuple[int, int]] = []  # (cycle, servo ID) of every slow-register read
+
+        def spy(names: object, ids: list[int]) -> object:
+            k = session.ticker.k
+            if names != position:
+                slow.extend((k, sid) for sid in ids)
+            elif not late and k >= 200 and session._slow_queue["main"].due:
+                sims["main"].faults.once("late", 1, delay=0.0012)
+                late.append(k)
+            return inner(names, ids)  # type: ignore[arg-type]
+
+        link.bus.sync_read = spy  # type: ignore[method-assign]
+        try:
+            session.start()
+            session.run(targets, duration=2.0)
+        finally:
+            session.close()
+        (k0,) = late
+        return session, k0, slow
+
+    session, k0, slow = run(at_once=False)
+    assert session.ticker.overruns == 0
+    assert [k for k, _ in slow if k0 - 5 <= k <= k0 + 5] == [k0 + 1]  # one cycle later
+    assert session._slow_queue["main"].postponed == 1
+    every = session.spec.slow_every + session._slow_queue["main"].patience
+    for sid in session.links[0].ids:  # every servo's slow registers still read within the bound
+        mine = [k for k, s in slow if s == sid]
+        assert len(mine) >= 4 and max(b - a for a, b in itertools.pairwise(mine)) <= every
+
+    at_once, k1, slow = run(at_once=True)
+    assert k1 == k0 and [k for k, _ in slow if k0 - 5 <= k <= k0 + 5] == [k0]
+    assert at_once.ticker.overruns == 1 and at_once.ticker.skipped == 1  # cycle k0 + 1 was lost
