@@ -1,8 +1,19 @@
-"""Hardware tests run only when SMHW_HW_PORT names a serial port with servos attached."""
+"""Hardware tests run only when SMHW_HW_PORT names a serial port with servos attached.
+
+    SMHW_HW_PORT=/dev/ttyUSB0 [SMHW_HW_DRIVER=dynamixel|feetech] [SMHW_HW_BAUD=1000000] \\
+        [SMHW_HW_PROTOCOL=2] .venv/bin/pytest tests/hw
+"""
+
+from __future__ import annotations
 
 import os
+from collections.abc import Iterator
 
 import pytest
+
+from smhw.drivers import ServoBus, open_bus
+
+Contract = tuple[ServoBus, list[int]]
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
@@ -12,3 +23,28 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     for item in items:
         if "tests/hw/" in str(item.fspath).replace(os.sep, "/"):
             item.add_marker(skip)
+
+
+@pytest.fixture
+def contract_bus() -> Iterator[Contract]:
+    """The bus on SMHW_HW_PORT and the IDs of the servos of known models on it; torque off after."""
+    port = os.environ["SMHW_HW_PORT"]
+    baud = int(os.environ.get("SMHW_HW_BAUD", "1000000"))
+    drivers = [os.environ["SMHW_HW_DRIVER"]] if "SMHW_HW_DRIVER" in os.environ else ["dynamixel", "feetech"]
+    for driver in drivers:
+        url = f"{driver}://{port}?baud={baud}"
+        if driver == "dynamixel":
+            url += f"&protocol={os.environ.get('SMHW_HW_PROTOCOL', '2')}"
+        bus = open_bus(url)
+        found = [i for i, info in bus.broadcast_ping().items() if info.model is not None]
+        if found:
+            try:
+                yield bus, sorted(found)
+            finally:
+                try:
+                    bus.torque_off()
+                finally:
+                    bus.close()
+            return
+        bus.close()
+    pytest.skip(f"no servo with a known model answers on {port} at {baud} bps ({', '.join(drivers)})")

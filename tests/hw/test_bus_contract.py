@@ -7,43 +7,16 @@ Safe to run on an assembled arm: nothing moves. Torque is only switched on after
 been set to the servo's present position (the servos hold still), and it is switched off at the end
 of each test whatever happens. The same checks run on the simulator in
 tests/drivers/test_contract_sim.py, which imports the test functions below and supplies its own
-``contract_bus`` fixture.
+``contract_bus`` fixture (the hardware one is in tests/hw/conftest.py).
 """
 
 from __future__ import annotations
 
-import os
-from collections.abc import Iterator
-
 import pytest
 
-from smhw.drivers import EepromTorqueError, ServoBus, ServoRegisterError, ServoValueError, open_bus
+from smhw.drivers import EepromTorqueError, ServoBus, ServoRegisterError, ServoValueError
 
 Contract = tuple[ServoBus, list[int]]
-
-
-@pytest.fixture
-def contract_bus() -> Iterator[Contract]:
-    port = os.environ["SMHW_HW_PORT"]
-    baud = int(os.environ.get("SMHW_HW_BAUD", "1000000"))
-    drivers = [os.environ["SMHW_HW_DRIVER"]] if "SMHW_HW_DRIVER" in os.environ else ["dynamixel", "feetech"]
-    for driver in drivers:
-        url = f"{driver}://{port}?baud={baud}"
-        if driver == "dynamixel":
-            url += f"&protocol={os.environ.get('SMHW_HW_PROTOCOL', '2')}"
-        bus = open_bus(url)
-        found = [i for i, info in bus.broadcast_ping().items() if info.model is not None]
-        if found:
-            try:
-                yield bus, sorted(found)
-            finally:
-                try:
-                    bus.torque_off()
-                finally:
-                    bus.close()
-            return
-        bus.close()
-    pytest.skip(f"no servo with a known model answers on {port} at {baud} bps ({', '.join(drivers)})")
 
 
 def _hold_still(bus: ServoBus, ids: list[int]) -> None:
