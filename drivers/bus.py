@@ -213,6 +213,11 @@ class ServoBus(ABC):
         ``servos`` servos (return delays not counted): what a caller budgets wire time with."""
         raise UnsupportedError(f"{type(self).__name__} does not say what a group read costs")
 
+    def group_write_bytes(self, servos: int, length: int) -> int:
+        """Bytes on the wire of one SYNC_WRITE of ``length`` bytes to ``servos`` servos (no byte
+        stuffing counted): with :meth:`group_read_bytes`, what a cycle costs on the wire."""
+        raise UnsupportedError(f"{type(self).__name__} does not say what a group write costs")
+
     def _status_parser(self) -> Any:
         """A smhw.protocol host-side StatusParser for this bus's framing."""
         raise UnsupportedError(f"{type(self).__name__} has no status parser")

@@ -50,6 +50,8 @@ P2_STATUS_OVERHEAD = 11  # header 4, ID, LEN 2, INST, ERR, CRC 2
 P1_STATUS_OVERHEAD = 6  # header 2, ID, LEN, ERR, CHK
 P2_SYNC_READ_OVERHEAD = 14  # header 4, ID, LEN 2, INST, address 2, length 2, CRC 2; + 1 per ID
 P1_BULK_READ_OVERHEAD = 7  # header 2, ID, LEN, INST, 0x00, CHK; + 3 per servo (length, ID, address)
+P2_SYNC_WRITE_OVERHEAD = 14  # header 4, ID, LEN 2, INST, address 2, length 2, CRC 2; + (ID + data) per servo
+P1_SYNC_WRITE_OVERHEAD = 8  # header 2, ID, LEN, INST, address, length, CHK; + (ID + data) per servo
 P2_PING_REPLY = 14
 BROADCAST_SLOT_MS = 3.0
 """Time allowed per possible ID for broadcast-ping replies, on top of their bytes (the SDK's
@@ -340,6 +342,10 @@ class DynamixelBus(ServoBus):
         if self._p2():  # SYNC_READ
             return P2_SYNC_READ_OVERHEAD + servos + servos * (P2_STATUS_OVERHEAD + length)
         return P1_BULK_READ_OVERHEAD + 3 * servos + servos * (P1_STATUS_OVERHEAD + length)
+
+    def group_write_bytes(self, servos: int, length: int) -> int:
+        overhead = P2_SYNC_WRITE_OVERHEAD if self._p2() else P1_SYNC_WRITE_OVERHEAD
+        return overhead + servos * (1 + length)
 
     def _status_parser(self) -> Any:
         return dxl2.StatusParser() if self._p2() else dxl1.StatusParser()

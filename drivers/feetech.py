@@ -40,6 +40,7 @@ ALARM_BITS = {
 LAYOUT = Layout(id_at=2, error_at=4, data_at=5, success=sd.COMM_SUCCESS, corrupt=sd.COMM_RX_CORRUPT)
 STATUS_OVERHEAD = 6  # FF FF ID LEN ERR CHK
 SYNC_READ_OVERHEAD = 8  # FF FF ID LEN INST address length CHK; + 1 per ID
+SYNC_WRITE_OVERHEAD = 8  # FF FF ID LEN INST address length CHK; + (ID + data) per servo
 BROADCAST_SLOT_MS = 3.0
 """Time allowed per possible ID for broadcast-ping replies (LeRobot's and the SDKs' allowance)."""
 SYNC_READ_PROTOCOLS = ("sts",)
@@ -211,6 +212,9 @@ class FeetechBus(ServoBus):
 
     def group_read_bytes(self, servos: int, length: int) -> int:
         return SYNC_READ_OVERHEAD + servos + servos * (STATUS_OVERHEAD + length)
+
+    def group_write_bytes(self, servos: int, length: int) -> int:
+        return SYNC_WRITE_OVERHEAD + servos * (1 + length)
 
     def _status_parser(self) -> Any:
         return feetech.StatusParser()

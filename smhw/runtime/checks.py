@@ -16,9 +16,9 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Literal
 
-from smhw.drivers import BusError, CorruptReplyError
+from smhw.drivers import BusError, CorruptReplyError, UnsupportedError
 from smhw.errors import SmhwError
-from smhw.runtime.buses import Link
+from smhw.runtime.buses import Link, wire_time
 from smhw.runtime.config import Puppet, Servo
 
 
@@ -128,6 +128,45 @@ def check_identity(puppet: Puppet, links: Sequence[Link]) -> None:
         if wrong:
             parts.append(f"{wrong} of the wrong model")
         raise StartupError(f"{puppet.name}: {', '.join(parts)}; no torque was enabled:", findings)
+
+
+WIRE_WARN = 0.6
+"""Share of the period a cycle's own bus traffic may take before the start warns of overruns."""
+
+
+def check_wire_budget(puppet: Puppet, links: Sequence[Link], period: float) -> list[Finding]:
+    """A warning for each bus whose SYNC_READ + SYNC_WRITE take more than :data:`WIRE_WARN` of the
+    period on the wire alone: the adapter's latency and the host come on top, so such a loop
+    overruns (at 1 Mbps, 4 servos at 500 Hz take 46 %; 11 servos take 130 %)."""
+    findings = []
+    for link in links:
+        n = len(link.servos)
+        if n == 0:
+            continue
+        model = puppet.servos[link.servos[0]].model
+        read = model.register(model.roles["present_position"]).size
+        write = model.register(model.roles["goal_position"]).size
+        try:
+            nbytes = link.bus.group_read_bytes(n, read) + link.bus.group_write_bytes(n, write)
+        except UnsupportedError:  # a plugin driver that does not say
+            continue
+        wire = wire_time(puppet, link, nbytes, n)
+        share = wire / period
+        if share <= WIRE_WARN:
+            continue
+        baud = puppet.buses[link.name].baud
+        verdict = "more than the period: every cycle will overrun" if share > 1 else "expect overruns"
+        findings.append(
+            Finding(
+                "warning",
+                None,
+                f"bus {link.name!r}: each cycle's position read and goal write of {n} servos take "
+                f"{wire * 1e3:.2f} ms on the wire at {baud} bps, {share:.0%} of the {period * 1e3:.2f} ms "
+                f"period ({1 / period:g} Hz), before the adapter's latency and the host's own time; "
+                f"{verdict}. Raise the servos' baud rate, split them over more buses, or lower the rate",
+            )
+        )
+    return findings
 
 
 def check_operating_mode(ctx: CheckContext) -> Iterable[Finding]:

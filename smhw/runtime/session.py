@@ -42,7 +42,7 @@ from smhw.model.chains import Body
 from smhw.model.controller import Controller
 from smhw.model.generate import default_duration
 from smhw.model.targets import Target
-from smhw.runtime.buses import BusTarget, Link, LockStep, Outcome, clock_for, open_links
+from smhw.runtime.buses import BusTarget, Link, LockStep, Outcome, clock_for, open_links, wire_time
 from smhw.runtime.checks import (
     STARTUP_CHECKS,
     Check,
@@ -50,6 +50,7 @@ from smhw.runtime.checks import (
     Finding,
     StartupError,
     check_identity,
+    check_wire_budget,
     eeprom_position_limits,
     run_checks,
 )
@@ -344,7 +345,8 @@ class Session:
         check_identity(puppet, self._links)
         settings = apply_return_delay(puppet, self._links)
         ctx = CheckContext(puppet, self._links)
-        self.findings = settings + run_checks(ctx, self.checks)
+        budget = check_wire_budget(puppet, self._links, self.dt)
+        self.findings = settings + budget + run_checks(ctx, self.checks)
         for f in self.findings:
             log.warning("start-up check: %s", f)
         thresholds = []
@@ -959,14 +961,12 @@ def _slow_schedule(puppet: Puppet, link: Link, period: float) -> list[tuple[tupl
     if not groups or not link.servos:
         return _slow_slots(groups, link.ids, 1)
     model = puppet.servos[link.servos[0]].model
-    spec = puppet.buses[link.name]
-    delay = spec.return_delay if isinstance(spec.return_delay, float) else 0.0
     data = max(sum(model.register(name).size for name in names) for names in groups)
     budget = SLOW_BUDGET * period
     n = 1
     try:
         while n < len(link.servos):
-            wire = link.bus.group_read_bytes(n + 1, data) * 10.0 / spec.baud + (n + 1) * delay
+            wire = wire_time(puppet, link, link.bus.group_read_bytes(n + 1, data), n + 1)
             if wire > budget:
                 break
             n += 1

@@ -280,3 +280,20 @@ def test_group_read_bytes_is_what_the_wire_carries(
     bus.sync_read(register, [1, 2, 3])
     carried = sim.stats.host_bytes + sim.stats.servo_bytes - before
     assert bus.group_read_bytes(3, get_model(model).register(register).size) == carried
+
+
+@pytest.mark.parametrize(
+    ("model", "options"),
+    [("xl430-w250", {}), ("ax-12a", {"protocol": 1}), ("sts3215", {})],
+)
+def test_group_write_bytes_is_what_the_wire_carries(model: str, options: dict[str, object]) -> None:
+    sim = sim_bus({i: model for i in (1, 2, 3)}, return_delay=0)
+    bus = open_bus(sim, **options)
+    for i in (1, 2, 3):
+        bus.ping(i)
+    goal = get_model(model).register(get_model(model).roles["goal_position"])
+    bus.sync_write(goal.name, {1: 500, 2: 501, 3: 502})  # the first also reads the limits it checks
+    before = sim.stats.host_bytes + sim.stats.servo_bytes
+    bus.sync_write(goal.name, {1: 510, 2: 511, 3: 512})  # no 0xFD-0xFF runs: nothing stuffed
+    carried = sim.stats.host_bytes + sim.stats.servo_bytes - before
+    assert bus.group_write_bytes(3, goal.size) == carried

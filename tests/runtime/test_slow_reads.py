@@ -127,3 +127,45 @@ def test_a_cycle_whose_read_ran_long_leaves_its_slow_read_to_the_next(
     at_once, k1, slow = run(at_once=True)
     assert k1 == k0 and [k for k, _ in slow if k0 - 5 <= k <= k0 + 5] == [k0]
     assert at_once.ticker.overruns == 1 and at_once.ticker.skipped == 1  # cycle k0 + 1 was lost
+
+
+# -- the start warns when a cycle's own traffic leaves too little of the period ---------------------
+
+
+@pytest.mark.parametrize(
+    ("rate", "share", "verdict"),
+    [
+        (100, None, None),
+        (200, None, None),
+        (250, "65%", "expect overruns"),
+        (500, "130%", "every cycle will overrun"),
+    ],
+)
+def test_the_start_warns_when_the_bus_cannot_keep_up(
+    rate: float, share: str | None, verdict: str | None
+) -> None:
+    puppet = load_puppet(SIGNER)  # 11 X servos a bus at 1 Mbps: 259 bytes = 2.59 ms a cycle
+    sims, _ = sims_for(puppet)
+    session = Session(puppet, sims, rate=rate)
+    try:
+        session.start()
+    finally:
+        session.close()
+    found = [str(f) for f in session.findings if "on the wire" in str(f)]
+    if share is None:
+        assert found == []
+        return
+    assert len(found) == len(puppet.buses)
+    want = f"11 servos take 2.59 ms on the wire at 1000000 bps, {share} of the {1e3 / rate:.2f} ms"
+    assert want in found[0]
+    assert str(verdict) in found[0]
+
+
+def test_the_test_arm_at_500_hz_is_within_the_budget(arm: Puppet) -> None:
+    sims, _ = sims_for(arm)
+    session = Session(arm, sims, rate=500)  # 4 servos: 0.93 ms of 2 ms
+    try:
+        session.start()
+    finally:
+        session.close()
+    assert not [f for f in session.findings if "on the wire" in str(f)]
