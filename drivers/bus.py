@@ -208,9 +208,11 @@ class ServoBus(ABC):
         """Put one PING on the wire without waiting; returns the length of one reply."""
         raise UnsupportedError(f"servo {servo}: {type(self).__name__} cannot count ping replies", servo=servo)
 
-    def group_read_bytes(self, servos: int, length: int) -> int:
+    def group_read_bytes(self, servos: int | Sequence[int], length: int) -> int:
         """Bytes on the wire, request and replies, of one group read of ``length`` bytes from
-        ``servos`` servos (return delays not counted): what a caller budgets wire time with."""
+        ``servos`` servos (return delays not counted): what a caller budgets wire time with.
+        Given the servos' IDs rather than a count, the transaction the driver would use for them
+        (e.g. Dynamixel's FAST_SYNC_READ once they are identified)."""
         raise UnsupportedError(f"{type(self).__name__} does not say what a group read costs")
 
     def group_write_bytes(self, servos: int, length: int) -> int:

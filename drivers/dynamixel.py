@@ -11,6 +11,7 @@ X330 46+), BULK_READ when the servos' layouts differ; Protocol 1.0 has no SYNC_R
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar
 
@@ -50,6 +51,7 @@ P2_STATUS_OVERHEAD = 11  # header 4, ID, LEN 2, INST, ERR, CRC 2
 P1_STATUS_OVERHEAD = 6  # header 2, ID, LEN, ERR, CHK
 P2_SYNC_READ_OVERHEAD = 14  # header 4, ID, LEN 2, INST, address 2, length 2, CRC 2; + 1 per ID
 P1_BULK_READ_OVERHEAD = 7  # header 2, ID, LEN, INST, 0x00, CHK; + 3 per servo (length, ID, address)
+P2_FAST_REPLY_OVERHEAD = 8  # header 4, ID, LEN 2, INST; then (error, ID, data, CRC 2) per servo
 P2_SYNC_WRITE_OVERHEAD = 14  # header 4, ID, LEN 2, INST, address 2, length 2, CRC 2; + (ID + data) per servo
 P1_SYNC_WRITE_OVERHEAD = 8  # header 2, ID, LEN, INST, address, length, CHK; + (ID + data) per servo
 P2_PING_REPLY = 14
@@ -265,7 +267,7 @@ class DynamixelBus(ServoBus):
         checks (the segments before the damage are still good)."""
         port = self.port
         seg = length + 4
-        total = 8 + len(ids) * seg
+        total = P2_FAST_REPLY_OVERHEAD + len(ids) * seg
         port.expect(total, len(ids))
         port.fill(total)
         train = dxl2_fast_train(port.buffered(), ids, length)
@@ -338,10 +340,17 @@ class DynamixelBus(ServoBus):
         self.port.is_using = False
         return P2_PING_REPLY if self._p2() else P1_STATUS_OVERHEAD
 
-    def group_read_bytes(self, servos: int, length: int) -> int:
-        if self._p2():  # SYNC_READ
-            return P2_SYNC_READ_OVERHEAD + servos + servos * (P2_STATUS_OVERHEAD + length)
-        return P1_BULK_READ_OVERHEAD + 3 * servos + servos * (P1_STATUS_OVERHEAD + length)
+    def group_read_bytes(self, servos: int | Sequence[int], length: int) -> int:
+        n = servos if isinstance(servos, int) else len(servos)
+        if not self._p2():  # BULK_READ
+            return P1_BULK_READ_OVERHEAD + 3 * n + n * (P1_STATUS_OVERHEAD + length)
+        fast = False
+        if not isinstance(servos, int):
+            with contextlib.suppress(BusError):  # fast_sync_read=on without it: the read will say
+                fast = self._fast_read_ok(servos)
+        if fast:  # one combined reply: a segment of error, ID, data, CRC per servo
+            return P2_SYNC_READ_OVERHEAD + n + P2_FAST_REPLY_OVERHEAD + n * (length + 4)
+        return P2_SYNC_READ_OVERHEAD + n + n * (P2_STATUS_OVERHEAD + length)
 
     def group_write_bytes(self, servos: int, length: int) -> int:
         overhead = P2_SYNC_WRITE_OVERHEAD if self._p2() else P1_SYNC_WRITE_OVERHEAD

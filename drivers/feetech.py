@@ -210,8 +210,9 @@ class FeetechBus(ServoBus):
         self.port.is_using = False
         return STATUS_OVERHEAD
 
-    def group_read_bytes(self, servos: int, length: int) -> int:
-        return SYNC_READ_OVERHEAD + servos + servos * (STATUS_OVERHEAD + length)
+    def group_read_bytes(self, servos: int | Sequence[int], length: int) -> int:
+        n = servos if isinstance(servos, int) else len(servos)
+        return SYNC_READ_OVERHEAD + n + n * (STATUS_OVERHEAD + length)
 
     def group_write_bytes(self, servos: int, length: int) -> int:
         return SYNC_WRITE_OVERHEAD + servos * (1 + length)

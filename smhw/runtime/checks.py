@@ -137,7 +137,7 @@ WIRE_WARN = 0.6
 def check_wire_budget(puppet: Puppet, links: Sequence[Link], period: float) -> list[Finding]:
     """A warning for each bus whose SYNC_READ + SYNC_WRITE take more than :data:`WIRE_WARN` of the
     period on the wire alone: the adapter's latency and the host come on top, so such a loop
-    overruns (at 1 Mbps, 4 servos at 500 Hz take 46 %; 11 servos take 130 %)."""
+    overruns (at 1 Mbps and 500 Hz: 4 X servos take 46 %; 11 take 95 % with Fast Sync Read)."""
     findings = []
     for link in links:
         n = len(link.servos)
@@ -147,7 +147,7 @@ def check_wire_budget(puppet: Puppet, links: Sequence[Link], period: float) -> l
         read = model.register(model.roles["present_position"]).size
         write = model.register(model.roles["goal_position"]).size
         try:
-            nbytes = link.bus.group_read_bytes(n, read) + link.bus.group_write_bytes(n, write)
+            nbytes = link.bus.group_read_bytes(list(link.ids), read) + link.bus.group_write_bytes(n, write)
         except UnsupportedError:  # a plugin driver that does not say
             continue
         wire = wire_time(puppet, link, nbytes, n)

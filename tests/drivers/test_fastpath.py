@@ -264,6 +264,7 @@ def test_fast_sync_read_on_the_simulator_uses_the_fast_train(monkeypatch: pytest
     ("model", "options", "register"),
     [
         ("xl430-w250", {"fast_sync_read": "off"}, "present_position"),
+        ("xl430-w250", {"fast_sync_read": "on"}, "present_position"),
         ("ax-12a", {"protocol": 1}, "present_position"),
         ("sts3215", {}, "present_position"),
     ],
@@ -279,7 +280,10 @@ def test_group_read_bytes_is_what_the_wire_carries(
     before = sim.stats.host_bytes + sim.stats.servo_bytes
     bus.sync_read(register, [1, 2, 3])
     carried = sim.stats.host_bytes + sim.stats.servo_bytes - before
-    assert bus.group_read_bytes(3, get_model(model).register(register).size) == carried
+    size = get_model(model).register(register).size
+    assert bus.group_read_bytes([1, 2, 3], size) == carried
+    if options.get("fast_sync_read") != "on":
+        assert bus.group_read_bytes(3, size) == carried  # a count: the plain group read
 
 
 @pytest.mark.parametrize(

@@ -136,15 +136,16 @@ def test_a_cycle_whose_read_ran_long_leaves_its_slow_read_to_the_next(
     ("rate", "share", "verdict"),
     [
         (100, None, None),
-        (200, None, None),
-        (250, "65%", "expect overruns"),
-        (500, "130%", "every cycle will overrun"),
+        (300, None, None),
+        (500, "95%", "expect overruns"),
+        (1000, "190%", "every cycle will overrun"),
     ],
 )
 def test_the_start_warns_when_the_bus_cannot_keep_up(
     rate: float, share: str | None, verdict: str | None
 ) -> None:
-    puppet = load_puppet(SIGNER)  # 11 X servos a bus at 1 Mbps: 259 bytes = 2.59 ms a cycle
+    # 11 X servos a bus at 1 Mbps: a FAST_SYNC_READ (121 bytes) and a SYNC_WRITE (69) = 1.90 ms a cycle
+    puppet = load_puppet(SIGNER)
     sims, _ = sims_for(puppet)
     session = Session(puppet, sims, rate=rate)
     try:
@@ -156,7 +157,7 @@ def test_the_start_warns_when_the_bus_cannot_keep_up(
         assert found == []
         return
     assert len(found) == len(puppet.buses)
-    want = f"11 servos take 2.59 ms on the wire at 1000000 bps, {share} of the {1e3 / rate:.2f} ms"
+    want = f"11 servos take 1.90 ms on the wire at 1000000 bps, {share} of the {1e3 / rate:.2f} ms"
     assert want in found[0]
     assert str(verdict) in found[0]
 
