@@ -10,10 +10,13 @@ SYNC_READ of Present Position, the model step, a SYNC_WRITE of Goal Position, a 
 every 0.8 s) for ``--seconds``. Target (issue 5): p99 of |period - 2 ms| <= 0.5 ms and overruns
 <= 0.1 %.
 
-In the same run, against the same server, the floor: the driver alone doing one SYNC_READ and one
+In the same run, against the same server, two floors, so the runtime's numbers can be read
+against what the bus and the machine allow: the driver alone doing one SYNC_READ and one
 SYNC_WRITE of the same servos back to back as fast as it can (no runtime, no model, no sleeping),
-so the runtime's numbers can be read against what the bus itself takes. Prints a markdown table
-for bench/RESULTS.md.
+and the same bare read + write paced at ``--rate`` on the runtime's own schedule
+(:class:`smhw.runtime.loop.Ticker` on the monotonic clock, GC paced as in the runtime): its
+overruns are the least any loop on this driver, server and machine can have. Prints a markdown
+table for bench/RESULTS.md.
 """
 
 from __future__ import annotations
@@ -34,6 +37,9 @@ import numpy as np
 from smhw.drivers import open_bus
 from smhw.model.targets import Target
 from smhw.runtime import load_puppet, play
+from smhw.runtime.clock import MonotonicClock
+from smhw.runtime.gcpause import GcPacer
+from smhw.runtime.loop import Ticker, TimingSummary
 
 REPO = Path(__file__).resolve().parents[1]
 ARM = REPO / "tests" / "runtime" / "configs" / "arm.toml"
@@ -74,6 +80,32 @@ def floor(url: str, seconds: float) -> np.ndarray:
     return np.array(out)
 
 
+def paced_floor(url: str, seconds: float, rate: float) -> TimingSummary:
+    """The bare driver's SYNC_READ + SYNC_WRITE once per cycle on the runtime's schedule."""
+    ids = list(MODELS)
+    with open_bus(url, retries=1) as bus:
+        for i in ids:
+            bus.ping(i)
+            bus.write(i, "return_delay_time", 0)
+        bus.torque_on(ids)
+        clock = MonotonicClock()
+        ticker = Ticker(clock, 1.0 / rate)
+        pacer = GcPacer(True)
+        pacer.begin()
+        try:
+            end = clock.now() + seconds
+            while clock.now() < end:
+                k = ticker.wait()
+                got = bus.sync_read("present_position", ids)
+                bus.sync_write("goal_position", {i: got.get(i, 2048) for i in ids})
+                pacer.idle(ticker.deadline(k + 1) - clock.now())
+            ticker.finish()
+        finally:
+            pacer.end()
+            bus.torque_off()
+    return ticker.summary()
+
+
 def row(what: str, target: str, measured: str) -> None:
     print(f"| {what} | {target} | {measured} |")
 
@@ -103,6 +135,7 @@ def main() -> int:
                 raise RuntimeError("smhw sim serve did not start")
             pty = server.stdout.readline().strip()
             bare = floor(f"dynamixel://{pty}?baud={args.baud}", min(10.0, args.seconds))
+            paced = paced_floor(f"dynamixel://{pty}?baud={args.baud}", args.seconds, args.rate)
             os.environ["SMHW_CONFIG_DIR"] = tmp  # no calibration file of the user's
             config = Path(tmp) / "arm.toml"
             text = ARM.read_text().replace("slow_every = 5", f"slow_every = {args.slow_every}")
@@ -173,6 +206,12 @@ def main() -> int:
         "-",
         f"{np.median(bare) * ms:.3f} / {np.percentile(bare, 99) * ms:.3f} / {bare.max() * ms:.3f} ms "
         f"({over:.2f} % longer than {p})",
+    )
+    row(
+        f"paced floor: the same bare read + write on the runtime's schedule at {args.rate:g} Hz, "
+        f"{args.seconds:g} s: overruns, p99 of abs(period - {p})",
+        "-",
+        f"{paced.overruns} ({100 * paced.overrun_fraction:.3f} %), {paced.p99_error * ms:.3f} ms",
     )
     missed = sum(s.missed_reads for s in result.servos)
     row("position reads missed, faults, clamps", "-", f"{missed}, {len(result.faults)}, {result.clamps}")
