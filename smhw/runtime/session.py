@@ -734,25 +734,29 @@ class Session:
             slot = queue.next(k, left)
             if slot is not None:
                 out.slow = _Slow()
+                read = True
                 try:
                     # only servos that answered just now: a silent one would cost timeouts
-                    self._read_slow(link, slot, [sid for sid in ids if sid in r], out.slow.values)
+                    read = self._read_slow(link, slot, [sid for sid in ids if sid in r], out.slow.values)
                 except Exception as exc:  # reported like a failed read; the positions are good
                     out.slow.error = exc
-                queue.cost.add(own.now() - began)
+                if read:
+                    queue.cost.add(own.now() - began)
         return out
 
-    def _read_slow(self, link: Link, slot: int, answered: list[int], into: dict[str, dict[int, int]]) -> None:
+    def _read_slow(self, link: Link, slot: int, answered: list[int], into: dict[str, dict[int, int]]) -> bool:
+        """The slot's registers of those of its servos that ``answered``; False if none did."""
         names, chunk = self._slow[link.name][slot]
         good = [sid for sid in answered if sid in chunk]
         if not good:
-            return
+            return False
         if len(names) > 1:
             for sid, values in link.bus.sync_read(names, good).items():
                 for name, v in values.items():
                     into.setdefault(name, {})[sid] = v
         else:
             into[names[0]] = dict(link.bus.sync_read(names[0], good))
+        return True
 
     def _write(self, link: Link, goals: NDArray[np.int64]) -> None:
         values = {link.ids[j]: int(goals[i]) for j, i in enumerate(link.servos) if self.active[i]}
