@@ -100,12 +100,23 @@ class Follower:
             self._segments = []
             self.active = False
             return
-        vmax = max(vmax, 1e-6)
-        amax = max(amax, 1e-6)  # no supply, no torque: the shaft all but stays (never a division by 0)
+        # max(vmax, 1e-6), max(amax, 1e-6), written out (the same values, NaN included)
+        if vmax < 1e-6:
+            vmax = 1e-6
+        if amax < 1e-6:  # no supply, no torque: the shaft all but stays (never a division by 0)
+            amax = 1e-6
         segments = []
         t, p, v = 0.0, self.pos, self.vel
         peak = abs(v)
-        for duration, a in profile(target - p, v, vmax, amax):
+        # profile() of a move in the negative direction is the mirrored positive move; mirrored
+        # here instead of by its own recursion (negation is exact: the same segments)
+        d = target - p
+        if d < 0 or (d == 0 and v < 0):
+            moves, sign = profile(-d, -v, vmax, amax), -1.0
+        else:
+            moves, sign = profile(d, v, vmax, amax), 1.0
+        for duration, a in moves:
+            a = sign * a
             segments.append((t, p, v, a, duration))
             t += duration
             p += v * duration + 0.5 * a * duration * duration

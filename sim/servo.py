@@ -50,6 +50,7 @@ _STEP, _FULL_LOAD_ERROR, _FRICTION, _VISCOUS = (
     motion.VISCOUS,
 )
 _THERMAL_RISE, _THERMAL_TAU = motion.THERMAL_RISE, motion.THERMAL_TAU
+_exp = math.exp
 
 
 Live = tuple[Callable[[], int], bool]
@@ -288,7 +289,8 @@ class SimServo:
 
     def _store(self, reg: Register, value: int) -> None:
         """Encode ``value`` into memory. ``mem`` is only ever changed here (or cleared with the
-        decoded-value cache and the derived values), so :meth:`get` can answer from the cache."""
+        decoded-value cache and the derived values, or by :meth:`write`'s and :meth:`_publish`'s
+        inline copies of it), so :meth:`get` can answer from the cache."""
         self._put(self._codecs[reg.name], value)
         if reg.name in self._derived_from:
             self._underive()
@@ -567,14 +569,25 @@ class SimServo:
             if not reg.writable:
                 return Refusal.ACCESS
             name = reg.name
-            value = codec.decode(data, self.model.byteorder)
+            signed = codec.signed
+            if signed is None:
+                value = codec.decode(data, self.model.byteorder)
+            else:
+                value = int.from_bytes(data, "little", signed=signed)
             refusal = self._validate(reg, value, {name: value})
             if refusal is not None:
                 return refusal
-            old = self._values.get(name)
+            values = self._values
+            old = values.get(name)
             if old is None:
                 old = self.get(name)
-            self._store(reg, value)
+            if signed is None:
+                self._store(reg, value)
+            else:  # _store, inline: the bytes received are the value's encoding
+                self.mem[codec.start : codec.stop] = data
+                values[name] = value
+                if name in self._derived_from:
+                    self._underive()
             if reg.area == "EEPROM" and self._persist_eeprom():
                 span = slice(reg.address, reg.address + reg.size)
                 self.image[span] = self.mem[span]
@@ -665,18 +678,20 @@ class SimServo:
             top = self.top_speed
         top_floor = 1e-9 if top < 1e-9 else top  # max(top, 1e-9)
         f = self.follower
-        # the state the steps update, in locals (written back at the end)
-        now, actual, velocity, output, temperature = (
+        # what no step changes, and the state the steps update, in locals (written back at the end)
+        ready_at, held, ambient, supply = self.ready_at, self.held, self.ambient, self.supply_voltage
+        voltage_bit, heat_bit, overload_bit = self._ERROR_BITS
+        now, actual, velocity, output, temperature, overload_for = (
             self.t,
             self.actual,
             self.shaft_velocity,
             self.output,
             self.temperature,
+            self._overload_for,
         )
         while remaining > 1e-12:
             torque = d.torque
-            booted = now >= self.ready_at
-            held = self.held
+            booted = now >= ready_at
             short = False
             # at rest on the goal: a rest step that leaves the shaft as it is
             resting = (
@@ -728,20 +743,20 @@ class SimServo:
                 u = u if u < 1.0 else 1.0
                 output = u if u > -1.0 else -1.0
             # heat (motion.heat) and overload timing
-            steady = self.ambient + _THERMAL_RISE * output * output
-            temperature = steady + (temperature - steady) * math.exp(-dt / _THERMAL_TAU)
+            steady = ambient + _THERMAL_RISE * output * output
+            temperature = steady + (temperature - steady) * _exp(-dt / _THERMAL_TAU)
             if output >= 0.99 or output <= -0.99:  # abs(output) >= 0.99
-                self._overload_for += dt
+                overload_for += dt
             else:
-                self._overload_for = 0.0
+                overload_for = 0.0
             # errors and protective shutdown
             live = 0
-            if not d.voltage_min <= self.supply_voltage <= d.voltage_max:
-                live = self._ERROR_BITS[0]
+            if not d.voltage_min <= supply <= d.voltage_max:
+                live = voltage_bit
             if temperature > d.temperature_limit:
-                live |= self._ERROR_BITS[1]
-            if self._overload_for >= d.overload_time:
-                live |= self._ERROR_BITS[2]
+                live |= heat_bit
+            if overload_for >= d.overload_time:
+                live |= overload_bit
             self.live = live
             if live & d.shutdown & ~self.latched:
                 self.actual = actual
@@ -768,6 +783,7 @@ class SimServo:
             output,
             temperature,
         )
+        self._overload_for = overload_for
         self.t = t
         self._fresh.clear()
 
@@ -820,7 +836,17 @@ class SimServo:
                     codec = codecs[name]
                     if clamp:
                         value = max(codec.lo, min(codec.hi, int(value)))
-                    self._put(codec, value)
+                    signed = codec.signed
+                    if signed is None or type(value) is not int:
+                        self._put(codec, value)
+                        continue
+                    try:  # _put, inline, for the usual field
+                        data = value.to_bytes(codec.stop - codec.start, "little", signed=signed)
+                    except OverflowError:
+                        self._put(codec, value)  # raises the error that names the register
+                        raise
+                    self.mem[codec.start : codec.stop] = data
+                    values[name] = value
 
     def _track_velocity(self, dt: float) -> None:
         goal = max(-self.top_speed, min(self.top_speed, self._goal_velocity_ticks()))
@@ -1022,7 +1048,8 @@ class XServo(SimServo):
 
     def _on_write(self, name: str, old: int, new: int) -> None:
         if name == "goal_position":
-            if not self.torque_on and self.get("drive_mode") & 0x08 and not self.latched:
+            d = self._derived or self._derive()
+            if not d.torque and self.get("drive_mode") & 0x08 and not self.latched:
                 self._set("torque_enable", 1)
                 self.follower.reset(self.actual)
             self._plan(new)
