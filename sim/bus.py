@@ -44,6 +44,7 @@ if TYPE_CHECKING:
     from smhw.sim.transport import SimTransport
 
 _ROSTER_CHANGES = operator.attrgetter("roster_changes")
+_SERVO_ID = operator.itemgetter(0)  # Reply.servo_id
 
 INTER_BYTE_TIMEOUT = 1.5e-3
 BAUD_TOLERANCE = 0.03
@@ -90,7 +91,8 @@ class BusStats:
 def _collided(replies: Sequence[Reply]) -> Sequence[Reply]:
     """Replies of servos sharing an ID (next to each other: they answer the same instruction)
     merged into the one burst the wire carries; other replies untouched."""
-    if all(a.servo_id != b.servo_id for a, b in itertools.pairwise(replies)):
+    ids = list(map(_SERVO_ID, replies))
+    if not any(map(operator.eq, ids, itertools.islice(ids, 1, None))):  # no two neighbours share an ID
         return replies
     out: list[Reply] = []
     for reply in replies:
@@ -331,14 +333,20 @@ class SimBus:
         stats = self.stats
         if not self.faults:  # the usual case; nothing below can add a fault
             rx = self._rx
-            for reply in replies:
-                start = max(prev + reply.delay, self._wire_free)
-                burst = _Burst(start, reply.data, bt)
+            wire_free = self._wire_free
+            sent = 0
+            for _, data, delay in replies:
+                start = prev + delay  # max(prev + delay, wire_free), written out
+                if start < wire_free:
+                    start = wire_free
+                burst = _Burst(start, data, bt)
                 rx.append(burst)
                 prev = burst.end
-                if prev > self._wire_free:
-                    self._wire_free = prev
-                stats.servo_bytes += burst.size
+                if prev > wire_free:
+                    wire_free = prev
+                sent += burst.size
+            self._wire_free = wire_free
+            stats.servo_bytes += sent
             stats.replies += len(replies)
             return
         for reply in replies:
@@ -407,14 +415,20 @@ class SimBus:
         if not rx:
             return b""
         out = bytearray()
-        while rx and (limit is None or len(out) < limit):
+        room = limit  # limit - len(out), or None: no limit
+        while rx and (room is None or room > 0):
             b = rx[0]
-            got = b.size if t >= b.end else b.arrived(t)
-            want = got - b.taken if limit is None else min(got - b.taken, limit - len(out))
+            taken, size = b.taken, b.size
+            got = size if t >= b.end else b.arrived(t)
+            want = got - taken
+            if room is not None and want > room:
+                want = room
             if want > 0:
-                out += b.data[b.taken : b.taken + want]
-                b.taken += want
-            if b.taken >= b.size:
+                out += b.data if want == size else b.data[taken : taken + want]  # (taken is 0 then)
+                b.taken = taken = taken + want
+                if room is not None:
+                    room -= want
+            if taken >= size:
                 rx.popleft()
                 continue
             break

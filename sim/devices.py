@@ -298,9 +298,12 @@ class Dxl2Device:
             head = self._fast_heads[lengths] = (header, dxl2.crc16(header))
         header, crc = head
         replies: list[Reply] = []
+        append = replies.append
         segment_of = dxl2.fast_segment
+        get = servos.get
+        new = tuple.__new__  # Reply(...) is new(Reply, (...)) without the named tuple's Python __new__
         for sid, address, length in reads:
-            s = servos.get(sid)
+            s = get(sid)
             if s is None:
                 continue
             d = s._derived or s._derive()
@@ -312,10 +315,10 @@ class Dxl2Device:
                 error |= _REFUSAL_P2[data]
                 data = bytes(length)
             segment, crc = segment_of(crc, error, sid, data)
-            if not replies:
-                replies.append(Reply(sid, header + segment, d.return_delay))
+            if replies:
+                append(new(Reply, (sid, segment, 0.0)))
             else:
-                replies.append(Reply(sid, segment, 0.0))
+                append(new(Reply, (sid, header + segment, d.return_delay)))
         return replies
 
 

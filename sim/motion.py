@@ -83,6 +83,7 @@ class Follower:
     peak: float = 0.0
     """The fastest speed (ticks/s) on the planned profile (infinite after velocity-mode driving)."""
     _segments: list[tuple[float, float, float, float, float]] = field(default_factory=list)
+    """(start, position, velocity, acceleration, end) of each segment, in seconds from the plan."""
     _elapsed: float = 0.0
 
     def reset(self, pos: float) -> None:
@@ -105,7 +106,8 @@ class Follower:
             vmax = 1e-6
         if amax < 1e-6:  # no supply, no torque: the shaft all but stays (never a division by 0)
             amax = 1e-6
-        segments = []
+        segments: list[tuple[float, float, float, float, float]] = []
+        append = segments.append
         t, p, v = 0.0, self.pos, self.vel
         peak = abs(v)
         # profile() of a move in the negative direction is the mirrored positive move; mirrored
@@ -117,8 +119,9 @@ class Follower:
             moves, sign = profile(d, v, vmax, amax), 1.0
         for duration, a in moves:
             a = sign * a
-            segments.append((t, p, v, a, duration))
-            t += duration
+            end = t + duration
+            append((t, p, v, a, end))
+            t = end
             p += v * duration + 0.5 * a * duration * duration
             v += a * duration
             speed = abs(v)  # velocity is linear within a segment: extremes at the ends
@@ -137,18 +140,18 @@ class Follower:
         """Seconds until the profile ends."""
         if not self._segments:
             return 0.0
-        t0, _, _, _, duration = self._segments[-1]
-        return max(0.0, t0 + duration - self._elapsed)
+        end = self._segments[-1][4]
+        return max(0.0, end - self._elapsed)
 
     def step(self, dt: float) -> None:
         """Advance the trajectory point by ``dt`` seconds."""
         if not self.active:
             self.vel = 0.0
             return
-        self._elapsed += dt
-        for t0, p0, v0, a, duration in self._segments:
-            if self._elapsed < t0 + duration:
-                tau = self._elapsed - t0
+        self._elapsed = elapsed = self._elapsed + dt
+        for t0, p0, v0, a, end in self._segments:
+            if elapsed < end:
+                tau = elapsed - t0
                 self.pos = p0 + v0 * tau + 0.5 * a * tau * tau
                 self.vel = v0 + a * tau
                 return

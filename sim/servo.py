@@ -678,20 +678,18 @@ class SimServo:
             top = self.top_speed
         top_floor = 1e-9 if top < 1e-9 else top  # max(top, 1e-9)
         f = self.follower
-        # what no step changes, and the state the steps update, in locals (written back at the end)
-        ready_at, held, ambient, supply = self.ready_at, self.held, self.ambient, self.supply_voltage
-        voltage_bit, heat_bit, overload_bit = self._ERROR_BITS
-        now, actual, velocity, output, temperature, overload_for = (
+        # the state the steps update, in locals (written back at the end)
+        now, actual, velocity, output, temperature = (
             self.t,
             self.actual,
             self.shaft_velocity,
             self.output,
             self.temperature,
-            self._overload_for,
         )
         while remaining > 1e-12:
             torque = d.torque
-            booted = now >= ready_at
+            booted = now >= self.ready_at
+            held = self.held
             short = False
             # at rest on the goal: a rest step that leaves the shaft as it is
             resting = (
@@ -743,20 +741,20 @@ class SimServo:
                 u = u if u < 1.0 else 1.0
                 output = u if u > -1.0 else -1.0
             # heat (motion.heat) and overload timing
-            steady = ambient + _THERMAL_RISE * output * output
+            steady = self.ambient + _THERMAL_RISE * output * output
             temperature = steady + (temperature - steady) * _exp(-dt / _THERMAL_TAU)
             if output >= 0.99 or output <= -0.99:  # abs(output) >= 0.99
-                overload_for += dt
+                self._overload_for += dt
             else:
-                overload_for = 0.0
+                self._overload_for = 0.0
             # errors and protective shutdown
             live = 0
-            if not d.voltage_min <= supply <= d.voltage_max:
-                live = voltage_bit
+            if not d.voltage_min <= self.supply_voltage <= d.voltage_max:
+                live = self._ERROR_BITS[0]
             if temperature > d.temperature_limit:
-                live |= heat_bit
-            if overload_for >= d.overload_time:
-                live |= overload_bit
+                live |= self._ERROR_BITS[1]
+            if self._overload_for >= d.overload_time:
+                live |= self._ERROR_BITS[2]
             self.live = live
             if live & d.shutdown & ~self.latched:
                 self.actual = actual
@@ -783,7 +781,6 @@ class SimServo:
             output,
             temperature,
         )
-        self._overload_for = overload_for
         self.t = t
         self._fresh.clear()
 
