@@ -110,3 +110,36 @@ def test_a_shaft_on_its_profile_lands_in_the_same_place_in_long_or_short_steps(m
         )
         assert coarse.temperature == pytest.approx(fine.temperature, abs=1e-3)
     assert not coarse.follower.active and coarse.present_position == 900  # it arrived
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_taking_a_reply_train_in_pieces_gives_what_has_arrived(seed: int) -> None:
+    """``take(t, limit)`` returns the bytes that have arrived by ``t`` (``arrival_of``'s times),
+    at most ``limit`` of them, in order: however the host slices the train of a Fast Sync Read."""
+    rng = random.Random(seed)
+    bus = sim_bus(dict.fromkeys(range(1, 5), "xl430-w250"), baudrate=1_000_000)
+    packet = dxl2.encode_instruction(
+        dxl2.BROADCAST_ID, dxl2.Instruction.FAST_SYNC_READ, dxl2.sync_read_params(132, 4, range(1, 5))
+    )
+    for _ in range(5):
+        t0 = bus.clock.now()
+        bus.transmit(packet, t0)
+        total = 8 + 4 * 8
+        arrivals = [bus.arrival_of(n) for n in range(1, total + 1)]
+        assert None not in arrivals and bus.arrival_of(total + 1) is None
+        times = [when or 0.0 for when in arrivals]
+        got, taken, j = b"", 0, -1
+        while taken < total:
+            j = min(total - 1, max(0, j + rng.choice([0, 0, 1, 2, 9])))  # the same moment again, or later
+            t = times[j] + 0.4 * BT  # between two bytes' arrivals: j + 1 bytes are in
+            limit = rng.choice([None, 0, 1, 3, 8, 100])
+            arrived = j + 1
+            piece = bus.take(t, limit)
+            want = arrived - taken if limit is None else min(arrived - taken, limit)
+            assert len(piece) == want, (t, limit, arrived, taken)
+            got += piece
+            taken += len(piece)
+        assert len(got) == total and got[:4] == b"\xff\xff\xfd\x00"
+        assert dxl2.crc16(got[:-2]) == got[-2] | got[-1] << 8
+        assert bus.take(t + 1.0) == b""
+        bus.clock.advance_to(t + 0.01)  # type: ignore[attr-defined]
