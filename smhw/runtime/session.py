@@ -168,7 +168,7 @@ class _Slow:
 
 
 class _Recent:
-    """What a recurring step took lately: the median of the last :data:`SLOW_HISTORY`, with margin."""
+    """What a recurring step took lately: the median of the last :data:`SLOW_HISTORY`."""
 
     def __init__(self) -> None:
         self._took: deque[float] = deque(maxlen=SLOW_HISTORY)
@@ -177,10 +177,10 @@ class _Recent:
         self._took.append(seconds)
 
     def expected(self) -> float:
-        """s, with :data:`SLOW_MARGIN` (0 until something has been timed)."""
+        """s (0 until something has been timed)."""
         if not self._took:
             return 0.0
-        return SLOW_MARGIN * sorted(self._took)[len(self._took) // 2]
+        return sorted(self._took)[len(self._took) // 2]
 
 
 class _SlowQueue:
@@ -189,7 +189,8 @@ class _SlowQueue:
     Why: a slow read is a second transaction in its cycle (on a USB adapter or a pty, a second
     round trip of ~0.5 ms). It runs right after the position read, when the wire is free, but only
     if the time left before the next deadline covers what such reads and the rest of a cycle took
-    lately: a cycle whose read ran long is not pushed into an overrun. A read that has waited
+    lately (medians) and :data:`SLOW_GUARD` of the period: a cycle whose read ran long is not
+    pushed into an overrun. A read that has waited
     ``patience`` cycles runs anyway, so the watchdog's slow checks keep a bounded delay.
     """
 
@@ -730,7 +731,8 @@ class Session:
             virtual = link.sim is not None and isinstance(self.clock, VirtualClock)
             own = link.sim.clock if virtual and link.sim is not None else self.clock
             began = own.now()
-            left = self.ticker.deadline(k + 1) - began - self._rest_of_cycle.expected()
+            spare = self.ticker.deadline(k + 1) - began - self._rest_of_cycle.expected()
+            left = spare - SLOW_GUARD * self.dt
             slot = queue.next(k, left)
             if slot is not None:
                 out.slow = _Slow()
@@ -933,10 +935,11 @@ def warm_up(body: Body, targets: Sequence[Target]) -> None:
 
 SLOW_BUDGET = 0.2
 """Share of a cycle's period one slow read may take on the wire."""
-SLOW_MARGIN = 1.5
-"""A waiting slow read runs when the time left is this many times the median of recent ones."""
+SLOW_GUARD = 0.1
+"""Share of the period a cycle must still have to spare after a slow read and the rest of its work
+(both their recent medians) for the read to run in it."""
 SLOW_HISTORY = 16
-"""How many recent slow reads of a bus that median is taken over."""
+"""How many recent slow reads of a bus (and cycles) those medians are taken over."""
 
 
 def _slow_slots(

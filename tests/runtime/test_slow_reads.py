@@ -13,7 +13,7 @@ import pytest
 import smhw.runtime.session as session_module
 from smhw.model.targets import load_targets
 from smhw.runtime import Puppet, Session, load_puppet
-from smhw.runtime.session import SLOW_MARGIN, _slow_slots, _SlowQueue
+from smhw.runtime.session import _slow_slots, _SlowQueue
 
 from .conftest import ARM, REACH, SIGNER, sims_for
 
@@ -65,11 +65,12 @@ def test_a_queued_read_waits_for_time_left_then_runs_anyway() -> None:
     q.add(0, k=11)  # already waiting: not queued twice
     assert list(q.due) == [(0, 10)]
     assert q.next(10, left=0.0) == 0  # nothing timed yet: it runs, and is timed
-    q.cost.add(0.0004)
+    for took in (0.0004, 0.0009, 0.0003):
+        q.cost.add(took)
     q.add(1, k=12)
-    assert q.cost.expected() == pytest.approx(SLOW_MARGIN * 0.0004)
-    assert q.next(12, left=0.0005) is None  # 0.5 ms left < 1.5 x 0.4 ms: it waits
-    assert q.next(13, left=0.0007) == 1  # enough left
+    assert q.cost.expected() == pytest.approx(0.0004)  # the median
+    assert q.next(12, left=0.00035) is None  # 0.35 ms left < 0.4 ms: it waits
+    assert q.next(13, left=0.0004) == 1  # enough left
     q.add(0, k=20)
     assert [q.next(k, left=0.0) for k in range(20, 25)] == [None, None, None, None, 0]  # patience 4
     assert q.postponed == 5
