@@ -11,7 +11,8 @@ from pathlib import Path
 import pytest
 
 import smhw.runtime.session as session_module
-from smhw.model.targets import load_targets
+from smhw.drivers import BusError
+from smhw.model.targets import Target, load_targets
 from smhw.runtime import Puppet, Session, load_puppet
 from smhw.runtime.session import _slow_slots, _SlowQueue
 
@@ -171,3 +172,34 @@ def test_the_test_arm_at_500_hz_is_within_the_budget(arm: Puppet) -> None:
     finally:
         session.close()
     assert not [f for f in session.findings if "on the wire" in str(f)]
+
+
+def test_a_failing_slow_read_is_logged_and_the_show_goes_on(
+    arm: Puppet, reach: list[Target], caplog: pytest.LogCaptureFixture
+) -> None:
+    """A slow read that raises (not a port failure) costs nothing else: positions are still read
+    every cycle, nothing faults, and the failure is logged with the bus."""
+    sims, _ = sims_for(arm)
+    session = Session(arm, sims)
+    (link,) = session.links
+    position = session._names["main"][0]
+    inner = link.bus.sync_read
+    failed: list[int] = []
+
+    def flaky(names: object, ids: list[int]) -> object:
+        if names != position and len(failed) < 3:
+            failed.append(session.ticker.k)
+            raise BusError("a slow read went wrong")
+        return inner(names, ids)  # type: ignore[arg-type]
+
+    link.bus.sync_read = flaky  # type: ignore[method-assign]
+    try:
+        session.start()
+        session.run(reach, duration=1.0)
+    finally:
+        session.close()
+    result = session.result(0.0)
+    assert len(failed) == 3
+    assert result.reason == "finished" and result.faults == ()
+    assert all(s.missed_reads == 0 for s in result.servos)
+    assert sum("slow read failed: a slow read went wrong" in r.getMessage() for r in caplog.records) == 3
