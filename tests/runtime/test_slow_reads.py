@@ -10,11 +10,11 @@ from pathlib import Path
 
 import pytest
 
-import smhw.runtime.session as session_module
+import smhw.runtime.slowreads as slowreads
 from smhw.drivers import BusError
 from smhw.model.targets import Target, load_targets
 from smhw.runtime import Puppet, Session, load_puppet
-from smhw.runtime.session import _slow_slots, _SlowQueue
+from smhw.runtime.slowreads import SlowQueue, slow_slots
 
 from .conftest import ARM, REACH, SIGNER, sims_for
 
@@ -24,7 +24,7 @@ GROUPS = [("present_input_voltage", "present_temperature"), ("torque_enable",)]
 @pytest.mark.parametrize(("size", "n_ids"), [(1, 4), (3, 11), (11, 11), (5, 1)])
 def test_every_servo_in_exactly_one_chunk_per_group(size: int, n_ids: int) -> None:
     ids = list(range(1, n_ids + 1))
-    slots = _slow_slots(GROUPS, ids, size)
+    slots = slow_slots(GROUPS, ids, size)
     reads = Counter((names, sid) for names, chunk in slots for sid in chunk)
     assert set(reads.values()) == {1} and len(reads) == len(GROUPS) * n_ids
     assert max(len(chunk) for _, chunk in slots) == min(size, n_ids)
@@ -61,7 +61,7 @@ def test_at_100_hz_a_whole_arm_fits_one_read() -> None:
 
 
 def test_a_queued_read_waits_for_time_left_then_runs_anyway() -> None:
-    q = _SlowQueue(patience=4)
+    q = SlowQueue(patience=4)
     q.add(0, k=10)
     q.add(0, k=11)  # already waiting: not queued twice
     assert list(q.due) == [(0, 10)]
@@ -90,7 +90,7 @@ def test_a_cycle_whose_read_ran_long_leaves_its_slow_read_to_the_next(
 
     def run(at_once: bool) -> tuple[Session, int, list[tuple[int, int]]]:
         if at_once:  # no estimate holds a read back
-            monkeypatch.setattr(session_module._Recent, "expected", lambda self: -math.inf)
+            monkeypatch.setattr(slowreads.Recent, "expected", lambda self: -math.inf)
         sims, _ = sims_for(puppet)
         session = Session(puppet, sims, rate=500)
         (link,) = session.links
