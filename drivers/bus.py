@@ -423,6 +423,37 @@ class ServoBus(ABC):
                         }
             return result
 
+    BULK_IN_ONE: ClassVar[bool] = False
+    """Whether :meth:`group_read` of different registers from different servos is one transaction."""
+
+    def group_read(self, requests: Mapping[int, str | Sequence[str]]) -> GroupRead[dict[str, int]]:
+        """Different registers from different servos at once: ``{servo: register or contiguous run}``.
+
+        One transaction where the protocol has one (:data:`BULK_IN_ONE`: Dynamixel 2.0 BULK_READ,
+        or FAST_BULK_READ when every servo's firmware has it; Protocol 1.0 BULK_READ); Feetech,
+        which has none, sends one SYNC_READ per distinct address range. Failures and alerts per
+        servo, as with :meth:`sync_read`; each value is a dict of the servo's registers by name.
+        """
+        with self._lock:
+            result: GroupRead[dict[str, int]] = GroupRead()
+            plan: list[_ReadEntry] = []
+            for servo, registers in requests.items():
+                names: tuple[str, ...] = (registers,) if isinstance(registers, str) else tuple(registers)
+                if not names:
+                    raise BusError(f"servo {servo}: group_read needs at least one register name", servo=servo)
+                ids = self._target_ids((servo,))
+                entry = self._read_plans.get((names, ids))
+                if entry is None:
+                    entry = self._plan_read(names, ids, result)
+                plan += entry
+            if plan:
+                raw = self._group_read(plan, "bulk", result)
+                for e in plan:
+                    data = raw.get(e.id)
+                    if data is not None:
+                        result[e.id] = {name: decode(data[off:end]) for name, off, end, decode in e.fields}
+            return result
+
     def sync_write(self, register: str, values: Mapping[int, int]) -> None:
         """Write one register on several servos in one packet (no acknowledgement).
 

@@ -64,6 +64,7 @@ class DynamixelBus(ServoBus):
     """A chain of Dynamixel servos on one port, Protocol 2.0 (default) or 1.0."""
 
     family: ClassVar[str] = "dynamixel"
+    BULK_IN_ONE: ClassVar[bool] = True  # BULK_READ (and FAST_BULK_READ) on both protocols
     options: ClassVar[Mapping[str, Option]] = {
         **COMMON_OPTIONS,
         "protocol": Option(int_option(1, 2), "Dynamixel protocol version, 1 or 2 (default 2)"),
@@ -231,9 +232,12 @@ class DynamixelBus(ServoBus):
         param = []
         for servo, address, length in requests:
             param += (servo, address & 0xFF, address >> 8, length & 0xFF, length >> 8)
-        fail = self._comm(self.ph.bulkReadTx(port, param, len(param), False), "BULK_READ")
+        name = "FAST_BULK_READ" if fast else "BULK_READ"
+        fail = self._comm(self.ph.bulkReadTx(port, param, len(param), fast), name)
         if fail is not None:
             return dict.fromkeys(ids, fail)
+        if fast:
+            return self._fast_reply(ids, [length for _, _, length in requests], name)
         total = sum(P2_STATUS_OVERHEAD + n for n in lengths.values())  # the SDK's is short (D7)
         port.expect(total, len(ids))
         port.fill(total)
@@ -252,7 +256,7 @@ class DynamixelBus(ServoBus):
             self._sync_read_packets[key] = packet
         port.send(packet)
         if fast:
-            return self._fast_reply(ids, length)
+            return self._fast_reply(ids, [length] * len(ids), "FAST_SYNC_READ")
         total = len(ids) * (P2_STATUS_OVERHEAD + length)
         port.expect(total, len(ids))
         port.fill(total)
@@ -262,41 +266,45 @@ class DynamixelBus(ServoBus):
             return dict(train)
         return collect(lambda: self.ph.rxPacket(port, False), port, dict.fromkeys(ids, length), P2_LAYOUT)
 
-    def _fast_reply(self, ids: Sequence[int], length: int) -> dict[int, Reply | Fail]:
-        """One combined FAST_SYNC_READ reply; on damage, keep every segment whose running CRC
-        checks (the segments before the damage are still good)."""
+    def _fast_reply(self, ids: Sequence[int], lengths: Sequence[int], what: str) -> dict[int, Reply | Fail]:
+        """One combined FAST_SYNC_READ / FAST_BULK_READ reply (a segment of error, ID, data, CRC per
+        servo, ``lengths`` data bytes each); on damage, keep every segment whose running CRC checks
+        (the segments before the damage are still good)."""
         port = self.port
-        seg = length + 4
-        total = P2_FAST_REPLY_OVERHEAD + len(ids) * seg
+        total = P2_FAST_REPLY_OVERHEAD + sum(n + 4 for n in lengths)
         port.expect(total, len(ids))
         port.fill(total)
-        train = dxl2_fast_train(port.buffered(), ids, length)
+        uniform = len(set(lengths)) == 1
+        train = dxl2_fast_train(port.buffered(), ids, lengths[0]) if uniform else None
         if train is not None:  # the healthy case; otherwise the SDK frames what came
             port.consume(total)
             return dict(train)
         rx, result = self.ph.rxPacket(port, True)
         out: dict[int, Reply | Fail] = {}
         if result == rd.COMM_SUCCESS:
-            pos = 8
-            while pos + seg <= len(rx) and len(out) < len(ids):
-                out[rx[pos + 1]] = (bytes(rx[pos + 2 : pos + 2 + length]), rx[pos])
-                pos += seg
+            pos = P2_FAST_REPLY_OVERHEAD
+            for n in lengths:
+                if pos + n + 4 > len(rx):
+                    break
+                out[rx[pos + 1]] = (bytes(rx[pos + 2 : pos + 2 + n]), rx[pos])
+                pos += n + 4
         elif result == rd.COMM_RX_CORRUPT and len(rx) > 8 and rx[4] == rd.BROADCAST_ID:
             data = bytes(rx)
             crc = crc16(data[:8])
-            pos = 8
-            while pos + seg <= len(data):
+            pos = P2_FAST_REPLY_OVERHEAD
+            for n in lengths:
+                seg = n + 4
+                if pos + seg > len(data):
+                    break
                 crc = crc16(data[pos : pos + seg - 2], crc)
                 if data[pos + seg - 2] != crc & 0xFF or data[pos + seg - 1] != crc >> 8:
                     break
-                out[data[pos + 1]] = (data[pos + 2 : pos + 2 + length], data[pos])
+                out[data[pos + 1]] = (data[pos + 2 : pos + 2 + n], data[pos])
                 crc = crc16(data[pos + seg - 2 : pos + seg], crc)
                 pos += seg
         for servo in ids:
             if servo not in out:
-                out[servo] = Fail(
-                    "timeout" if result == rd.COMM_RX_TIMEOUT else "corrupt", "in a FAST_SYNC_READ"
-                )
+                out[servo] = Fail("timeout" if result == rd.COMM_RX_TIMEOUT else "corrupt", f"in a {what}")
         return {servo: out[servo] for servo in ids}
 
     def _fast_read_ok(self, servos: Sequence[int]) -> bool:
