@@ -60,7 +60,7 @@ from smhw.runtime.jointmap import GoalLimiter, JointMap, Ramp, ramp_duration
 from smhw.runtime.loop import Ticker, TimingSummary
 from smhw.runtime.recording import RuntimeRecorder
 from smhw.runtime.settings import apply_return_delay
-from smhw.runtime.slowreads import SLOW_GUARD, Recent, SlowQueue, due_slot, slow_schedule
+from smhw.runtime.slowreads import SLOW_GUARD, Recent, SlowQueue, due_slot, fold_runs, slow_schedule
 from smhw.runtime.watchdog import TEMPERATURE_MARGIN, FaultEvent, Thresholds, Watchdog
 
 log = logging.getLogger("smhw.runtime")
@@ -232,6 +232,13 @@ class Session:
         }
         self._slow = {link.name: slow_schedule(puppet, link, self.dt) for link in self._links}
         self._slow_queue = {link.name: SlowQueue(self.spec.slow_every) for link in self._links}
+        self._fold = {
+            link.name: fold_runs(puppet, link, self._slow[link.name], self._names[link.name][0])
+            for link in self._links
+        }
+        """Per bus and slot, the run read in place of Present Position when the slot is folded."""
+        self._fold_now: dict[str, int] = {}
+        """The slot each bus folds into this cycle's position read."""
         self._rest_of_cycle = Recent()
         """What a cycle takes after its read phase (model, write, record)."""
         self.recorder: RuntimeRecorder | None = None
@@ -478,7 +485,11 @@ class Session:
         slot = self._slow_due(k)
         if slot is not None:
             for link in self._links:
-                if slot < len(self._slow[link.name]):
+                if slot >= len(self._slow[link.name]):
+                    continue
+                if self._fold[link.name][slot] is not None:
+                    self._fold_now[link.name] = slot  # read with the positions: always fits
+                else:
                     self._slow_queue[link.name].add(slot, k)
         reads = self.lockstep.run(lambda link: self._read(link, k))
         read_end = self.clock.now()
@@ -657,10 +668,21 @@ class Session:
         if off:
             with contextlib.suppress(BusError):
                 link.bus.torque_off(off)
+        fold = self._fold_now.pop(link.name, None)
         if not ids:
             return out
-        r = link.bus.sync_read(self._names[link.name][0], ids)
-        out.positions.update(r)
+        position = self._names[link.name][0]
+        r: GroupRead[int] | GroupRead[dict[str, int]]
+        if fold is None:
+            r = link.bus.sync_read(position, ids)
+            out.positions.update(r)
+        else:  # the slot's servos read the run from Present Position through their slow registers
+            names, chunk = self._slow[link.name][fold]
+            run = self._fold[link.name][fold]
+            assert run is not None
+            r = link.bus.group_read({sid: run if sid in chunk else position for sid in ids})
+            out.positions.update((sid, v[position]) for sid, v in r.items())
+            out.slow = _Slow({n: {sid: r[sid][n] for sid in chunk if sid in r} for n in names})
         out.failed = {sid: str(err) for sid, err in r.failures.items()}
         for sid in r.alerts:
             with contextlib.suppress(BusError):
@@ -675,7 +697,8 @@ class Session:
             left = spare - SLOW_GUARD * self.dt
             slot = queue.next(k, left)
             if slot is not None:
-                out.slow = _Slow()
+                if out.slow is None:  # else a folded slot's values are in it already: add to them
+                    out.slow = _Slow()
                 read = True
                 try:
                     # only servos that answered just now: a silent one would cost timeouts

@@ -3,8 +3,12 @@
 They feed the watchdog's overheating, input-voltage and torque-off checks, which need no news every
 cycle, so they are read in chunks (:func:`slow_schedule`: as many servos as one read can cover in
 :data:`SLOW_BUDGET` of the period on the wire), one chunk falling due per slow cycle
-(:func:`due_slot`), and a chunk that falls due waits in its bus's :class:`SlowQueue` for a cycle
-with time for it. The reads themselves are the session's (``Session._read``).
+(:func:`due_slot`). Where the bus reads different registers from different servos in one
+transaction (Dynamixel's BULK_READ) and the chunk's registers follow Present Position closely
+(X series: voltage and temperature, 144-146, after position at 132), the chunk is folded into
+that cycle's position read (:func:`fold_runs`): no second transaction, so no second USB latency.
+Any other chunk that falls due waits in its bus's :class:`SlowQueue` for a cycle with time for
+it. The reads themselves are the session's (``Session._read``).
 """
 
 from __future__ import annotations
@@ -15,6 +19,7 @@ from collections.abc import Sequence
 from smhw.drivers import UnsupportedError
 from smhw.runtime.buses import Link, wire_time
 from smhw.runtime.config import Puppet
+from smhw.servos import ServoModel
 
 Slot = tuple[tuple[str, ...], frozenset[int]]
 """One slow read: the registers (a contiguous run) and the servo IDs."""
@@ -24,6 +29,8 @@ SLOW_BUDGET = 0.2
 SLOW_GUARD = 0.1
 """Share of the period a cycle must still have to spare after a slow read and the rest of its work
 (both their recent medians) for the read to run in it."""
+FOLD_MAX = 16
+"""Longest run of bytes, from Present Position on, that a folded slow read asks of one servo."""
 SLOW_HISTORY = 16
 """How many recent slow reads of a bus (and cycles) those medians are taken over."""
 
@@ -144,3 +151,47 @@ def due_slot(k: int, every: int, slots: int) -> int | None:
         if k % every == (g * every) // slots:
             return g
     return None
+
+
+def fold_run(model: ServoModel, names: Sequence[str], position: str) -> tuple[str, ...] | None:
+    """The contiguous run of registers from ``position`` through the last of ``names`` (all of
+    them in it), if there is one of at most :data:`FOLD_MAX` bytes; else None."""
+    start = model.register(position)
+    wanted = [model.register(n) for n in names]
+    end = max(r.address + r.size for r in wanted)
+    if min(r.address for r in wanted) < start.address or end - start.address > FOLD_MAX:
+        return None
+    by_address = {r.address: r for r in model.registers.values()}
+    run = []
+    at = start.address
+    while at < end:
+        reg = by_address.get(at)
+        if reg is None:  # a gap in the table: not one run
+            return None
+        run.append(reg.name)
+        at += reg.size
+    return tuple(run) if at == end else None
+
+
+def fold_runs(
+    puppet: Puppet, link: Link, slots: Sequence[Slot], position: str
+) -> list[tuple[str, ...] | None]:
+    """Per slot, the run a folded read asks of the slot's servos (None: that slot is read apart).
+
+    Only on a bus whose mixed group read is one transaction (``BULK_IN_ONE``), and only where every
+    model on the bus has the same run at the same addresses."""
+    if not getattr(link.bus, "BULK_IN_ONE", False) or not link.servos:
+        return [None] * len(slots)
+    models = list({puppet.servos[i].model.name: puppet.servos[i].model for i in link.servos}.values())
+    out: list[tuple[str, ...] | None] = []
+    for names, _ in slots:
+        run = fold_run(models[0], names, position)
+        for m in models[1:]:
+            if run is None or fold_run(m, names, position) != run:
+                run = None
+                break
+            if any(m.register(n).address != models[0].register(n).address for n in run):
+                run = None
+                break
+        out.append(run)
+    return out

@@ -15,8 +15,9 @@ from smhw.drivers import BusError
 from smhw.model.targets import Target, load_targets
 from smhw.runtime import Puppet, Session, load_puppet
 from smhw.runtime.slowreads import SlowQueue, slow_slots
+from smhw.servos import get_model
 
-from .conftest import ARM, REACH, SIGNER, sims_for
+from .conftest import ARM, REACH, REPO, SIGNER, sims_for
 
 GROUPS = [("present_input_voltage", "present_temperature"), ("torque_enable",)]
 
@@ -203,3 +204,85 @@ def test_a_failing_slow_read_is_logged_and_the_show_goes_on(
     assert result.reason == "finished" and result.faults == ()
     assert all(s.missed_reads == 0 for s in result.servos)
     assert sum("slow read failed: a slow read went wrong" in r.getMessage() for r in caplog.records) == 3
+
+
+# -- folded into the position read where the bus has a bulk read -----------------------------------
+
+
+def test_fold_run_is_the_contiguous_run_from_present_position() -> None:
+    x = get_model("xl430-w250")
+    run = slowreads.fold_run(x, ("present_input_voltage", "present_temperature"), "present_position")
+    assert run == (
+        "present_position",
+        "velocity_trajectory",
+        "position_trajectory",
+        "present_input_voltage",
+        "present_temperature",
+    )
+    assert slowreads.fold_run(x, ("torque_enable",), "present_position") is None  # before position
+    sts = get_model("sts3215")
+    assert slowreads.fold_run(sts, ("present_voltage", "present_temperature"), "present_position") == (
+        "present_position",
+        "present_speed",
+        "present_load",
+        "present_voltage",
+        "present_temperature",
+    )
+
+
+def test_voltage_and_temperature_ride_with_the_positions_on_dynamixel(
+    arm: Puppet, reach: list[Target]
+) -> None:
+    """On the X-series arm every voltage + temperature chunk is read in that cycle's position read
+    (one FAST_BULK_READ: no second transaction); torque enable, far from Present Position, is still
+    read apart; every servo's values still reach the watchdog."""
+    sims, _ = sims_for(arm)
+    session = Session(arm, sims)
+    (link,) = session.links
+    assert [run is not None for run in session._fold["main"]] == [
+        names == ("present_input_voltage", "present_temperature") for names, _ in session._slow["main"]
+    ]
+    calls: list[tuple[int, str, object]] = []
+    inner_sync, inner_group = link.bus.sync_read, link.bus.group_read
+
+    def sync_spy(names: object, ids: list[int]) -> object:
+        calls.append((session.ticker.k, "sync", names))
+        return inner_sync(names, ids)  # type: ignore[arg-type]
+
+    def group_spy(requests: dict[int, object]) -> object:
+        calls.append((session.ticker.k, "group", requests))
+        return inner_group(requests)  # type: ignore[arg-type]
+
+    link.bus.sync_read = sync_spy  # type: ignore[method-assign]
+    link.bus.group_read = group_spy  # type: ignore[method-assign]
+    seen: dict[int, list[float]] = {}
+    try:
+        session.start()
+        wd = session.watchdog
+        assert wd is not None
+        inner_judge = wd.temperature
+
+        def judge(i: int, celsius: float) -> object:
+            seen.setdefault(i, []).append(celsius)
+            return inner_judge(i, celsius)
+
+        wd.temperature = judge  # type: ignore[method-assign]
+        session.run(reach, duration=1.0)
+    finally:
+        session.close()
+    groups = [c for c in calls if c[1] == "group"]
+    slow_syncs = [c for c in calls if c[1] == "sync" and c[2] != session._names["main"][0]]
+    assert groups and slow_syncs and all(names == "torque_enable" for _, _, names in slow_syncs)
+    folded = {k for k, _, _ in groups}
+    assert len(folded) == len(groups)  # at most one a cycle, in place of that cycle's sync read
+    assert not folded & {k for k, kind, n in calls if kind == "sync" and n == "present_position"}
+    assert sorted(seen) == list(range(len(arm.servos)))  # every servo's temperature was judged
+    assert all(20 <= c <= 80 for values in seen.values() for c in values)
+
+
+def test_feetech_buses_read_their_slow_registers_apart() -> None:
+    puppet = load_puppet(REPO / "configs" / "so101.toml")  # STS3215: no bulk read
+    sims, _ = sims_for(puppet)
+    session = Session(puppet, sims)
+    session.close()
+    assert session._slow and all(run is None for runs in session._fold.values() for run in runs)
