@@ -91,7 +91,7 @@ def play_once(
             for name in ("transmit", "arrival_of", "take", "discard"):
                 setattr(sim, name, sim_watch.wrap(getattr(sim, name)))
         for link in session.links:
-            for name in ("sync_read", "sync_write", "hardware_errors", "torque_off", "read"):
+            for name in ("sync_read", "group_read", "sync_write", "hardware_errors", "torque_off", "read"):
                 setattr(link.bus, name, bus_watch.wrap(getattr(link.bus, name)))
     try:
         session.start()
