@@ -114,12 +114,17 @@ def run_show(
     """Start, run and close a session on simulated buses (no signal handlers)."""
     rate = kwargs.pop("rate", None)
     session = Session(puppet, sims, rate=rate)  # type: ignore[arg-type]
+    return session, play_session(session, targets, **kwargs)
+
+
+def play_session(session: Session, targets: list[Target], **kwargs: object) -> PlayResult:
+    """Start, run and close a session made (and perhaps wrapped) by the test."""
     try:
         session.start()
         session.run(targets, **kwargs)  # type: ignore[arg-type]
     finally:
         session.close()
-    return session, session.result(0.0)
+    return session.result(0.0)
 
 
 def read_csv(path: Path) -> tuple[list[str], list[list[str]]]:

@@ -17,7 +17,7 @@ from smhw.runtime import Puppet, Session, load_puppet
 from smhw.runtime.slowreads import SlowQueue, slow_slots
 from smhw.servos import get_model
 
-from .conftest import ARM, REACH, REPO, SIGNER, sims_for
+from .conftest import ARM, REACH, REPO, SIGNER, play_session, sims_for
 
 GROUPS = [("present_input_voltage", "present_temperature"), ("torque_enable",)]
 
@@ -110,11 +110,7 @@ def test_a_cycle_whose_read_ran_long_leaves_its_slow_read_to_the_next(
             return inner(names, ids)  # type: ignore[arg-type]
 
         link.bus.sync_read = spy  # type: ignore[method-assign]
-        try:
-            session.start()
-            session.run(targets, duration=2.0)
-        finally:
-            session.close()
+        play_session(session, targets, duration=2.0)
         (k0,) = late
         return session, k0, slow
 
@@ -194,11 +190,7 @@ def test_a_failing_slow_read_is_logged_and_the_show_goes_on(
         return inner(names, ids)  # type: ignore[arg-type]
 
     link.bus.sync_read = flaky  # type: ignore[method-assign]
-    try:
-        session.start()
-        session.run(reach, duration=1.0)
-    finally:
-        session.close()
+    play_session(session, reach, duration=1.0)
     result = session.result(0.0)
     assert len(failed) == 3
     assert result.reason == "finished" and result.faults == ()
