@@ -156,6 +156,8 @@ def due_slot(k: int, every: int, slots: int) -> int | None:
 def fold_run(model: ServoModel, names: Sequence[str], position: str) -> tuple[str, ...] | None:
     """The contiguous run of registers from ``position`` through the last of ``names`` (all of
     them in it), if there is one of at most :data:`FOLD_MAX` bytes; else None."""
+    if position not in model.registers or any(n not in model.registers for n in names):
+        return None  # a model on a mixed bus without these registers: read apart, as before
     start = model.register(position)
     wanted = [model.register(n) for n in names]
     end = max(r.address + r.size for r in wanted)

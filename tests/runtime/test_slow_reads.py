@@ -212,6 +212,7 @@ def test_fold_run_is_the_contiguous_run_from_present_position() -> None:
         "present_temperature",
     )
     assert slowreads.fold_run(x, ("torque_enable",), "present_position") is None  # before position
+    assert slowreads.fold_run(x, ("present_voltage",), "present_position") is None  # not an X register
     sts = get_model("sts3215")
     assert slowreads.fold_run(sts, ("present_voltage", "present_temperature"), "present_position") == (
         "present_position",
