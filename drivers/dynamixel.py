@@ -6,7 +6,8 @@ smhw.protocol's codec builds those in the SDK's exact bytes, and :mod:`smhw.driv
 files a healthy reply train in one pass; any other train still goes to the SDK's framing. This
 module decides which transactions to send, sizes their deadlines, and files the replies. Group
 reads: Protocol 2.0 SYNC_READ (FAST_SYNC_READ when every servo's firmware has it: X430/X540 45+,
-X330 46+), BULK_READ when the servos' layouts differ; Protocol 1.0 has no SYNC_READ, so BULK_READ.
+X330 46+), BULK_READ (FAST_BULK_READ likewise) when the servos' layouts or requests differ
+(:meth:`ServoBus.group_read`); Protocol 1.0 has no SYNC_READ, so BULK_READ.
 """
 
 from __future__ import annotations
