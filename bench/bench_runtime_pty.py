@@ -22,6 +22,7 @@ table for bench/RESULTS.md.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import platform
 import select
@@ -30,11 +31,12 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 
-from smhw.drivers import open_bus
+from smhw.drivers import ServoBus, open_bus
 from smhw.model.targets import Target
 from smhw.runtime import load_puppet, play
 from smhw.runtime.clock import MonotonicClock
@@ -59,35 +61,42 @@ def show(seconds: float) -> list[Target]:
     return out
 
 
-def floor(url: str, seconds: float) -> np.ndarray:
-    """Cycle times (s) of the bare driver: SYNC_READ then SYNC_WRITE of every servo, back to back."""
+@contextlib.contextmanager
+def bare_bus(url: str) -> Iterator[tuple[ServoBus, list[int]]]:
+    """The driver alone on the server's servos, set up as the runtime sets them, torque on."""
     ids = list(MODELS)
-    out = []
     with open_bus(url, retries=1) as bus:
         for i in ids:
             bus.ping(i)
             bus.write(i, "return_delay_time", 0)  # as the runtime sets it (smhw.runtime.settings)
         bus.torque_on(ids)
+        try:
+            yield bus, ids
+        finally:
+            bus.torque_off()
+
+
+def bare_cycle(bus: ServoBus, ids: list[int]) -> None:
+    """One SYNC_READ of Present Position and one SYNC_WRITE of Goal Position, nothing else."""
+    got = bus.sync_read("present_position", ids)
+    bus.sync_write("goal_position", {i: got.get(i, 2048) for i in ids})
+
+
+def floor(url: str, seconds: float) -> np.ndarray:
+    """Cycle times (s) of the bare driver: SYNC_READ then SYNC_WRITE of every servo, back to back."""
+    out = []
+    with bare_bus(url) as (bus, ids):
         end = time.perf_counter() + seconds
-        k = 0
         while time.perf_counter() < end:
             t0 = time.perf_counter()
-            got = bus.sync_read("present_position", ids)
-            bus.sync_write("goal_position", {i: got.get(i, 2048) if i in got else 2048 for i in ids})
+            bare_cycle(bus, ids)
             out.append(time.perf_counter() - t0)
-            k += 1
-        bus.torque_off()
     return np.array(out)
 
 
 def paced_floor(url: str, seconds: float, rate: float) -> TimingSummary:
     """The bare driver's SYNC_READ + SYNC_WRITE once per cycle on the runtime's schedule."""
-    ids = list(MODELS)
-    with open_bus(url, retries=1) as bus:
-        for i in ids:
-            bus.ping(i)
-            bus.write(i, "return_delay_time", 0)
-        bus.torque_on(ids)
+    with bare_bus(url) as (bus, ids):
         clock = MonotonicClock()
         ticker = Ticker(clock, 1.0 / rate)
         pacer = GcPacer(True)
@@ -96,13 +105,11 @@ def paced_floor(url: str, seconds: float, rate: float) -> TimingSummary:
             end = clock.now() + seconds
             while clock.now() < end:
                 k = ticker.wait()
-                got = bus.sync_read("present_position", ids)
-                bus.sync_write("goal_position", {i: got.get(i, 2048) for i in ids})
+                bare_cycle(bus, ids)
                 pacer.idle(ticker.deadline(k + 1) - clock.now())
             ticker.finish()
         finally:
             pacer.end()
-            bus.torque_off()
     return ticker.summary()
 
 

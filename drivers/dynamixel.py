@@ -257,7 +257,7 @@ class DynamixelBus(ServoBus):
             self._sync_read_packets[key] = packet
         port.send(packet)
         if fast:
-            return self._fast_reply(ids, [length] * len(ids), "FAST_SYNC_READ")
+            return self._fast_reply(ids, length, "FAST_SYNC_READ")
         total = len(ids) * (P2_STATUS_OVERHEAD + length)
         port.expect(total, len(ids))
         port.fill(total)
@@ -267,19 +267,23 @@ class DynamixelBus(ServoBus):
             return dict(train)
         return collect(lambda: self.ph.rxPacket(port, False), port, dict.fromkeys(ids, length), P2_LAYOUT)
 
-    def _fast_reply(self, ids: Sequence[int], lengths: Sequence[int], what: str) -> dict[int, Reply | Fail]:
+    def _fast_reply(
+        self, ids: Sequence[int], length: int | Sequence[int], what: str
+    ) -> dict[int, Reply | Fail]:
         """One combined FAST_SYNC_READ / FAST_BULK_READ reply (a segment of error, ID, data, CRC per
-        servo, ``lengths`` data bytes each); on damage, keep every segment whose running CRC checks
-        (the segments before the damage are still good)."""
+        servo, ``length`` data bytes each, or one length per servo); on damage, keep every segment
+        whose running CRC checks (the segments before the damage are still good)."""
         port = self.port
-        total = P2_FAST_REPLY_OVERHEAD + sum(n + 4 for n in lengths)
+        data_bytes = len(ids) * length if isinstance(length, int) else sum(length)
+        total = P2_FAST_REPLY_OVERHEAD + len(ids) * 4 + data_bytes
         port.expect(total, len(ids))
         port.fill(total)
-        uniform = len(set(lengths)) == 1
-        train = dxl2_fast_train(port.buffered(), ids, lengths[0]) if uniform else None
-        if train is not None:  # the healthy case; otherwise the SDK frames what came
-            port.consume(total)
-            return dict(train)
+        if isinstance(length, int):  # FAST_SYNC_READ: the healthy train is filed in one pass
+            train = dxl2_fast_train(port.buffered(), ids, length)
+            if train is not None:  # otherwise the SDK frames what came
+                port.consume(total)
+                return dict(train)
+        lengths = [length] * len(ids) if isinstance(length, int) else length
         rx, result = self.ph.rxPacket(port, True)
         out: dict[int, Reply | Fail] = {}
         if result == rd.COMM_SUCCESS:

@@ -214,7 +214,8 @@ class Session:
             for link in self._links:
                 link.close()
             raise
-        self.lockstep = LockStep(self._links, self.clock, threaded=not isinstance(self.clock, VirtualClock))
+        self._virtual = isinstance(self.clock, VirtualClock)
+        self.lockstep = LockStep(self._links, self.clock, threaded=not self._virtual)
         self.ticker = Ticker(self.clock, self.dt)
         self.watchdog: Watchdog | None = None
         self.controller = Controller(self.body)
@@ -690,8 +691,7 @@ class Session:
         queue = self._slow_queue[link.name]
         if queue.due:
             # a simulated bus's own time: on the virtual clock the buses of a phase run in turn
-            virtual = link.sim is not None and isinstance(self.clock, VirtualClock)
-            own = link.sim.clock if virtual and link.sim is not None else self.clock
+            own = link.sim.clock if self._virtual and link.sim is not None else self.clock
             began = own.now()
             spare = self.ticker.deadline(k + 1) - began - self._rest_of_cycle.expected()
             left = spare - SLOW_GUARD * self.dt

@@ -182,7 +182,7 @@ def fold_runs(
 
     Only on a bus whose mixed group read is one transaction (``BULK_IN_ONE``), and only where every
     model on the bus has the same run at the same addresses."""
-    if not getattr(link.bus, "BULK_IN_ONE", False) or not link.servos:
+    if not link.bus.BULK_IN_ONE or not link.servos:
         return [None] * len(slots)
     models = list({puppet.servos[i].model.name: puppet.servos[i].model for i in link.servos}.values())
     out: list[tuple[str, ...] | None] = []
