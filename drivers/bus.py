@@ -220,6 +220,13 @@ class ServoBus(ABC):
         stuffing counted): with :meth:`group_read_bytes`, what a cycle costs on the wire."""
         raise UnsupportedError(f"{type(self).__name__} does not say what a group write costs")
 
+    @staticmethod
+    def _stale(rx: Sequence[int], reply_len: int, status: int) -> bool:
+        """Whether a status packet from the servo just asked is a late answer to an earlier
+        instruction (after a timeout and a retry, the first try's reply can still come): one of
+        another size than asked for, unless it is shorter and flags an error (a refusal)."""
+        return len(rx) != reply_len and not (len(rx) < reply_len and status)
+
     def _status_parser(self) -> Any:
         """A smhw.protocol host-side StatusParser for this bus's framing."""
         raise UnsupportedError(f"{type(self).__name__} has no status parser")

@@ -113,7 +113,8 @@ class DynamixelBus(ServoBus):
         raise PortError(f"{what}: {self.ph.getTxRxResult(result)}", port=self.transport.name)
 
     def _unicast(self, txpacket: list[int], reply_len: int) -> tuple[list[int], int] | Fail:
-        """Send one packet and wait for the reply of the same ID (``reply_len`` bytes)."""
+        """Send one packet and wait for the reply of the same ID and size (``reply_len`` bytes);
+        replies of other servos and stale ones (:meth:`_stale`) are skipped."""
         port = self.port
         port.is_using = False
         result = self.ph.txPacket(port, txpacket)
@@ -127,8 +128,9 @@ class DynamixelBus(ServoBus):
             fail = self._comm(result, "receive")
             if fail is not None:
                 return fail
-            if rx[id_at] == txpacket[id_at]:
-                return rx, rx[8 if self._p2() else 4]
+            status = rx[8 if self._p2() else 4]
+            if rx[id_at] == txpacket[id_at] and not self._stale(rx, reply_len, status):
+                return rx, status
 
     def _packet(self, servo: int, instruction: int, params: Sequence[int] = ()) -> list[int]:
         if self._p2():

@@ -87,7 +87,7 @@ class FeetechBus(ServoBus):
             fail = self._comm(result, "receive")
             if fail is not None:
                 return fail
-            if rx[2] == txpacket[2]:
+            if rx[2] == txpacket[2] and not self._stale(rx, reply_len, rx[4]):
                 return rx, rx[4]
 
     @staticmethod

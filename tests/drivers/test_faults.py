@@ -11,8 +11,8 @@ from collections.abc import Callable
 
 import pytest
 
-from smhw.drivers import CorruptReplyError, NoReplyError, ServoBus
-from smhw.sim import SimBus
+from smhw.drivers import BusError, CorruptReplyError, NoReplyError, ServoBus, open_bus
+from smhw.sim import SimBus, sim_bus
 
 SIX = range(1, 7)
 MakeBus = Callable[..., tuple[SimBus, ServoBus]]
@@ -146,3 +146,32 @@ def test_port_is_usable_after_a_failure(normal: tuple[SimBus, ServoBus]) -> None
     sim.faults.once("truncate", 2)
     assert bus.sync_read(["present_velocity", "present_position"], SIX).ok
     assert bus.read(6, "id") == 6
+
+
+@pytest.mark.parametrize(
+    ("model", "options", "register"),
+    [
+        ("xl430-w250", {}, "torque_enable"),
+        ("ax-12a", {"protocol": 1}, "torque_enable"),
+        ("sts3215", {}, "torque_enable"),
+    ],
+)
+def test_a_late_reply_to_a_retried_ping_is_never_taken_for_the_next_read(
+    model: str, options: dict[str, object], register: str
+) -> None:
+    """A ping's first reply comes so late that the ping is retried; the retry's own reply then
+    arrives while the next read waits. Whatever the delay, the read gives the register's value
+    (or fails), never the ping reply's bytes (an XL430's model number 1060 read as Torque Enable 36)."""
+    wrong = []
+    for delay_us in range(0, 40000, 500):
+        sim = sim_bus({1: model}, return_delay=0)
+        bus = open_bus(sim, retries=1, **options)
+        sim.faults.once("late", 1, delay=delay_us * 1e-6)
+        try:
+            bus.ping(1)
+            got = bus.read(1, register)
+        except BusError:
+            continue
+        if got != sim.servo(1).get(register):
+            wrong.append((delay_us, got))
+    assert wrong == []
