@@ -10,6 +10,8 @@ from typing import TYPE_CHECKING, Literal
 from smhw.errors import ConfigError
 
 if TYPE_CHECKING:
+    from rich.console import Console
+
     from smhw.model.targets import Target
     from smhw.runtime.buses import BusTarget
     from smhw.runtime.config import Puppet
@@ -114,10 +116,27 @@ def load_show(
 
 def run(args: argparse.Namespace) -> int:
     import logging
-    import warnings
 
     from rich.console import Console
     from rich.logging import RichHandler
+
+    err = Console(stderr=True)
+    out = Console()
+    # The runtime's warnings go to the progress console for this command only; the logger is
+    # restored afterwards so a caller that runs the CLI in-process keeps its own logging.
+    log = logging.getLogger("smhw.runtime")
+    saved = (log.handlers[:], log.propagate)
+    log.handlers[:] = [RichHandler(console=err, show_path=False, show_time=False)]
+    log.propagate = False
+    try:
+        return _run(args, err, out)
+    finally:
+        log.handlers[:], log.propagate = saved
+
+
+def _run(args: argparse.Namespace, err: Console, out: Console) -> int:
+    import warnings
+
     from rich.progress import BarColumn, Progress, TaskProgressColumn, TextColumn, TimeElapsedColumn
 
     from smhw.runtime.buses import simulated_buses
@@ -126,12 +145,6 @@ def run(args: argparse.Namespace) -> int:
     from smhw.runtime.summary import print_summary
     from smhw.sim.faults import parse_spec
 
-    err = Console(stderr=True)
-    out = Console()
-    logging.getLogger("smhw.runtime").handlers[:] = [
-        RichHandler(console=err, show_path=False, show_time=False)
-    ]
-    logging.getLogger("smhw.runtime").propagate = False
     puppet = load_puppet(args.config, calibration=args.calibration)
     targets = bus_targets(puppet, args.bus)
     if targets is not None and (args.faults or args.realtime):

@@ -230,3 +230,24 @@ def test_gesture_files_are_compiled_for_the_puppet(tmp_path: Path) -> None:
     targets = load_show(str(g), puppet, lexicon=[str(SIGNER.parent / "gestures")])
     assert targets and {t.chain for t in targets} <= set(puppet.body.chain_names)
     assert any(t.chain == "right_hand" for t in targets)
+
+
+def test_play_in_process_leaves_the_callers_logging_alone(tmp_path: Path) -> None:
+    """The progress console owns the runtime's log only while ``play`` runs: a program (or a test
+    run) that calls the CLI in process keeps its handlers and still sees later warnings."""
+    import logging
+
+    from smhw.cli import main
+
+    log = logging.getLogger("smhw.runtime")
+    mine = logging.NullHandler()
+    log.addHandler(mine)
+    try:
+        before = (log.handlers[:], log.propagate)
+        code = main(
+            ["play", str(REACH), "--config", str(ARM), "--bus", "sim", "--duration", "0.5", "--quiet"]
+        )
+        assert code == 0
+        assert (log.handlers, log.propagate) == before
+    finally:
+        log.removeHandler(mine)
