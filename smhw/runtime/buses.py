@@ -19,7 +19,7 @@ from typing import Any, Generic, TypeVar
 from smhw.drivers import ServoBus, open_bus
 from smhw.drivers.url import parse_bus_url
 from smhw.errors import ConfigError
-from smhw.runtime.clock import Clock, MonotonicClock, VirtualClock
+from smhw.runtime.clock import SPIN_S, Clock, MonotonicClock, VirtualClock
 from smhw.runtime.config import Puppet, Servo
 from smhw.sim import SimBus
 from smhw.sim.clock import VirtualClock as SimClock
@@ -187,8 +187,9 @@ def _open_url(name: str, url: str, baud: int, retries: int, latency_ms: float | 
     return open_bus(url, **options)
 
 
-def clock_for(links: Sequence[Link], *, pace: float = 0.0) -> Clock:
-    """The loop's clock: virtual if every bus is simulated in process, real time if none is."""
+def clock_for(links: Sequence[Link], *, pace: float = 0.0, spin: float = SPIN_S) -> Clock:
+    """The loop's clock: virtual if every bus is simulated in process, real time if none is
+    (busy-waiting the last ``spin`` s before each deadline)."""
     sims = [link.sim for link in links]
     if all(s is not None for s in sims):
         clock = VirtualClock(max(s.clock.now() for s in sims if s is not None), pace=pace)
@@ -202,7 +203,7 @@ def clock_for(links: Sequence[Link], *, pace: float = 0.0) -> Clock:
         raise ConfigError(
             "cannot mix simulated and hardware buses in one puppet: give --bus sim for all or none"
         )
-    return MonotonicClock()
+    return MonotonicClock(spin)
 
 
 @dataclass

@@ -39,6 +39,7 @@ from smhw.calibration.data import load as load_calibration
 from smhw.errors import ConfigError
 from smhw.model.chains import Body
 from smhw.model.config import BodySpec, build_body
+from smhw.runtime.clock import SPIN_S
 from smhw.servos import MODEL_NAMES, ServoModel, get_model
 from smhw.sim.config import BusSpec as SimBusSpec
 from smhw.sim.config import ServoSpec as SimServoSpec
@@ -118,6 +119,9 @@ class RuntimeSpec(_Strict):
     """Bus cycles per second (the model integrates at its own rate in between)."""
     slow_every: Annotated[int, Field(ge=1, le=10_000)] = 10
     """Read voltage, temperature and torque state every this many cycles."""
+    spin: Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)] = SPIN_S
+    """s: on hardware, busy-wait this long before each deadline instead of sleeping (a sleep can
+    wake late); a value of at least the period never sleeps, at the cost of a CPU core."""
     ramp_time: Positive = 1.0
     """s: shortest ramp from the present pose to the show's start pose, and to the rest pose."""
     ramp_speed: Positive = 1.0

@@ -208,7 +208,9 @@ class Session:
         self._disable: dict[str, list[int]] = {}
         self._links = open_links(puppet, buses)
         try:
-            self.clock = clock if clock is not None else clock_for(self._links, pace=pace)
+            if clock is None:
+                clock = clock_for(self._links, pace=pace, spin=self.spec.spin)
+            self.clock = clock
             self._check_register_names()
         except BaseException:
             for link in self._links:

@@ -108,6 +108,7 @@ def test_the_test_arm_has_a_coupled_servo_and_a_virtual_joint() -> None:
             "must be below",
         ),
         ("rate = 100\n", "rate = -5\n", "runtime.rate", "greater than 0"),
+        ("rate = 100\n", "rate = 100\nspin = -0.001\n", "runtime.spin", "greater than or equal to 0"),
         ('stop = "rest"', 'stop = "drop"', "runtime.stop", "'rest', 'hold' or 'off'"),
     ],
 )

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -11,8 +12,10 @@ import pytest
 
 from smhw.model.targets import Target
 from smhw.runtime import MonotonicClock, Puppet, VirtualClock, load_puppet
-from smhw.runtime.buses import Link, LockStep
+from smhw.runtime.buses import Link, LockStep, clock_for
+from smhw.runtime.clock import SPIN_S
 from smhw.runtime.loop import Ticker
+from smhw.runtime.session import Session
 from smhw.sim.clock import VirtualClock as SimClock
 
 from .conftest import ARM, assert_goals_safe, run_show, sims_for
@@ -59,6 +62,38 @@ def test_the_monotonic_clock_never_wakes_early() -> None:
         t = clock.now() + dt
         clock.sleep_until(t)
         assert clock.now() >= t
+
+
+def test_a_spin_of_a_whole_period_never_sleeps(monkeypatch: pytest.MonkeyPatch) -> None:
+    """``runtime.spin``: the hardware clock busy-waits that long before a deadline; a spin as long
+    as the wait never hands the CPU to the kernel's sleep (whose wake-up can come late)."""
+    links = [Link("a", _FakeBus(), (), ())]  # type: ignore[arg-type]
+    clock = clock_for(links, spin=0.004)
+    assert isinstance(clock, MonotonicClock) and clock.spin == 0.004
+    slept: list[float] = []
+    monkeypatch.setattr(time, "sleep", slept.append)
+    t = clock.now() + 0.003
+    clock.sleep_until(t)
+    assert clock.now() >= t and slept == []
+    short = clock_for(links)  # the default: sleep, then spin the last 0.3 ms
+    assert isinstance(short, MonotonicClock) and short.spin == SPIN_S
+    short.sleep_until(short.now() + 0.003)
+    assert len(slept) >= 1 and slept[0] <= 0.003 - SPIN_S
+
+
+MODELS = ((1, "xl430-w250"), (2, "xl430-w250"), (3, "xl330-m288"), (4, "xl330-m288"))
+"""The test arm's servos (tests/runtime/configs/arm.toml), for ``smhw sim serve``."""
+
+
+def test_a_puppet_on_hardware_spins_as_its_config_says(tmp_path: Path, serve: Callable[..., str]) -> None:
+    pty = serve(*(a for i, m in MODELS for a in ("--servo", f"{i}={m}")), "--baud", "1000000")
+    config = tmp_path / "arm.toml"
+    config.write_text(ARM.read_text().replace("slow_every = 5", "slow_every = 5\nspin = 0.002"))
+    session = Session(load_puppet(config), {"main": f"dynamixel://{pty}"})
+    try:
+        assert isinstance(session.clock, MonotonicClock) and session.clock.spin == 0.002
+    finally:
+        session.close()
 
 
 def test_a_paced_virtual_clock_waits_on_the_wall_clock() -> None:
