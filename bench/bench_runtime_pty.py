@@ -1,6 +1,7 @@
 """Runtime benchmark 1: the fixed-rate loop at 500 Hz over ``smhw sim serve``'s pseudo-terminal.
 
-    .venv/bin/python bench/bench_runtime_pty.py [--rate 500] [--seconds 30] [--servos 4]
+    .venv/bin/python bench/bench_runtime_pty.py [--rate 500] [--seconds 30] [--baud 1000000]
+        [--slow-every 50] [--spin 0.0003]
 
 The hardware path end to end: ``smhw sim serve`` serves simulated servos on a pty in real time
 (wire timing included), and the runtime drives them exactly as it drives a USB adapter: the
@@ -39,7 +40,7 @@ import numpy as np
 from smhw.drivers import ServoBus, open_bus
 from smhw.model.targets import Target
 from smhw.runtime import load_puppet, play
-from smhw.runtime.clock import MonotonicClock
+from smhw.runtime.clock import SPIN_S, MonotonicClock
 from smhw.runtime.gcpause import GcPacer
 from smhw.runtime.loop import Ticker, TimingSummary
 
@@ -94,10 +95,10 @@ def floor(url: str, seconds: float) -> np.ndarray:
     return np.array(out)
 
 
-def paced_floor(url: str, seconds: float, rate: float) -> TimingSummary:
+def paced_floor(url: str, seconds: float, rate: float, spin: float) -> TimingSummary:
     """The bare driver's SYNC_READ + SYNC_WRITE once per cycle on the runtime's schedule."""
     with bare_bus(url) as (bus, ids):
-        clock = MonotonicClock()
+        clock = MonotonicClock(spin)
         ticker = Ticker(clock, 1.0 / rate)
         pacer = GcPacer(True)
         pacer.begin()
@@ -125,6 +126,9 @@ def main() -> int:
         "--slow-every", type=int, default=50, help="cycles between slow-register reads (50: 10 Hz at 500 Hz)"
     )
     ap.add_argument("--baud", type=int, default=1_000_000, help="bus rate (X series: up to 4.5 Mbps)")
+    ap.add_argument(
+        "--spin", type=float, default=SPIN_S, help="runtime.spin: s of busy-waiting before each deadline"
+    )
     args = ap.parse_args()
     smhw = str(Path(sys.executable).with_name("smhw"))
     servos = [a for sid, m in MODELS.items() for a in ("--servo", f"{sid}={m}")]
@@ -142,10 +146,12 @@ def main() -> int:
                 raise RuntimeError("smhw sim serve did not start")
             pty = server.stdout.readline().strip()
             bare = floor(f"dynamixel://{pty}?baud={args.baud}", min(10.0, args.seconds))
-            paced = paced_floor(f"dynamixel://{pty}?baud={args.baud}", args.seconds, args.rate)
+            paced = paced_floor(f"dynamixel://{pty}?baud={args.baud}", args.seconds, args.rate, args.spin)
             os.environ["SMHW_CONFIG_DIR"] = tmp  # no calibration file of the user's
             config = Path(tmp) / "arm.toml"
-            text = ARM.read_text().replace("slow_every = 5", f"slow_every = {args.slow_every}")
+            text = ARM.read_text().replace(
+                "slow_every = 5", f"slow_every = {args.slow_every}\nspin = {args.spin!r}"
+            )
             config.write_text(text.replace("baud = 1_000_000", f"baud = {args.baud}"))
             puppet = load_puppet(config)
             record = Path(tmp) / "show.csv"
@@ -185,7 +191,8 @@ def main() -> int:
     p = f"{period * ms:g} ms"
     row(
         f"cycles (ramp in, {args.seconds:g} s show, ramp to rest) at {args.rate:g} Hz, 4 servos at "
-        f"{args.baud / 1e6:g} Mbps, slow registers every {args.slow_every} cycles",
+        f"{args.baud / 1e6:g} Mbps, slow registers every {args.slow_every} cycles, "
+        f"spin {args.spin * ms:g} ms",
         "-",
         f"{t.cycles} in {wall:.1f} s",
     )
@@ -196,6 +203,7 @@ def main() -> int:
         f"{np.percentile(err, 99) * ms:.3f} ms",
     )
     row(f"p50 / max of abs(period - {p})", "-", f"{t.p50_error * ms:.3f} / {t.max_error * ms:.3f} ms")
+    row("latest start of a cycle behind its deadline", "-", f"{t.max_late * ms:.3f} ms")
     row(
         "overruns",
         "<= 0.1 %",
