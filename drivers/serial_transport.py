@@ -11,11 +11,13 @@ on: a missing device lists the ports that exist, a permission problem says to jo
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import glob
 import os
 import select
 import sys
+import termios
 import time
 
 import serial
@@ -59,12 +61,25 @@ def _permission_message(port: str) -> str:
     return f"no permission to open {port}"
 
 
-def port_error(port: str, exc: BaseException) -> PortError:
-    """The PortError a user can act on for an OSError/SerialException raised by ``port``."""
+PORT_ERRORS = (OSError, serial.SerialException, termios.error)
+"""What pyserial and the OS raise for a port that cannot be used (``termios.error`` is not an
+OSError: a vanished adapter makes ``tcflush`` raise it)."""
+
+WRITE_STALL_S = 1.0
+"""How long a write may wait for room beyond its own wire time before the port counts as stuck
+(a pseudo-terminal whose other end stopped reading; a wedged adapter)."""
+
+
+def port_error(port: str, exc: BaseException, *, opened: bool = False) -> PortError:
+    """The PortError a user can act on for an OSError/SerialException raised by ``port``;
+    ``opened``: the port was in use, so a missing device means it went away."""
     code = getattr(exc, "errno", None)
     if code is None and exc.args and isinstance(exc.args[0], int):
         code = exc.args[0]
-    if code == errno.ENOENT or (code is None and not os.path.exists(port)):
+    missing = code == errno.ENOENT or (code is None and not os.path.exists(port))
+    if missing and opened:
+        return PortError(f"serial port {port} is gone (adapter unplugged?): {exc}", port=port)
+    if missing:
         return PortError(_missing_port_message(port), port=port)
     if code in (errno.EACCES, errno.EPERM):
         return PortError(_permission_message(port), port=port)
@@ -104,7 +119,7 @@ class SerialTransport:
     def set_baudrate(self, baudrate: int) -> None:
         try:
             self._serial.baudrate = int(baudrate)
-        except (OSError, serial.SerialException, ValueError) as exc:
+        except (*PORT_ERRORS, ValueError) as exc:
             raise PortError(f"serial port {self.name} refuses {baudrate} bps: {exc}", port=self.name) from exc
         self._baud = int(baudrate)
         self._byte_time = BITS_PER_BYTE / self._baud
@@ -114,16 +129,26 @@ class SerialTransport:
 
     def write(self, data: bytes) -> None:
         view = memoryview(data)
+        give_up = time.monotonic() + len(data) * self._byte_time + WRITE_STALL_S
         try:
             while view:
                 try:
                     sent = os.write(self._fd, view)
                 except BlockingIOError:
+                    if time.monotonic() >= give_up:
+                        raise PortError(
+                            f"serial port {self.name} takes no more bytes: {len(view)} of {len(data)} "
+                            f"still unsent after {WRITE_STALL_S:g} s (adapter wedged, or nothing reads "
+                            "the other end)",
+                            port=self.name,
+                        ) from None
                     select.select([], [self._fd], [], 0.1)
                     continue
                 view = view[sent:]
         except OSError as exc:
-            raise port_error(self.name, exc) from exc
+            if isinstance(exc, PortError):
+                raise
+            raise port_error(self.name, exc, opened=True) from exc
 
     def read(self, n: int, deadline: float) -> bytes:
         buf = bytearray()
@@ -171,19 +196,21 @@ class SerialTransport:
         except PortError:
             raise
         except OSError as exc:
-            raise port_error(self.name, exc) from exc
+            raise port_error(self.name, exc, opened=True) from exc
         return bytes(buf)
 
     def reset_input(self) -> None:
         try:
             self._serial.reset_input_buffer()
-        except (OSError, serial.SerialException) as exc:
-            raise port_error(self.name, exc) from exc
+        except PORT_ERRORS as exc:
+            raise port_error(self.name, exc, opened=True) from exc
 
     def close(self) -> None:
+        """Close the port; closing one whose adapter is gone is not an error."""
         if not self._closed:
             self._closed = True
-            self._serial.close()
+            with contextlib.suppress(*PORT_ERRORS):
+                self._serial.close()
 
     def __repr__(self) -> str:
         return f"SerialTransport({self.name!r}, {self._baud})"

@@ -647,6 +647,8 @@ class Session:
                 except BusError as exc:
                     failures = getattr(exc, "failures", None)
                     pending[name] = sorted(failures) if failures else pending[name]
+                except Exception as exc:  # one broken bus must not keep torque on elsewhere
+                    log.error("bus %r: torque off failed: %s", name, exc)
             first = False
             if not pending or self.clock.now() >= deadline:
                 break

@@ -69,6 +69,37 @@ def test_other_end_gone_is_a_port_error(pty: tuple[int, SerialTransport]) -> Non
         t.read(4, t.now() + 0.5)
 
 
+def test_a_gone_port_raises_port_errors_and_closes_quietly(pty: tuple[int, SerialTransport]) -> None:
+    """An adapter pulled mid-show: flushing its input (what every SDK transaction does first)
+    raises ``termios.error``, which is no OSError; it must come out as the PortError the runtime
+    handles, and closing the port afterwards must not raise at all."""
+    master, t = pty
+    os.close(master)
+    with pytest.raises(PortError, match="is gone"):
+        t.reset_input()
+    with pytest.raises(PortError, match="is gone"):
+        t.write(b"\xff\xff\xfd\x00")
+    t.close()
+    t.close()
+
+
+def test_a_write_nobody_takes_fails_instead_of_hanging(
+    pty: tuple[int, SerialTransport], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The other end stops reading (a wedged adapter, a hung ``smhw sim serve``): once the pty's
+    buffer is full the write gives up after its wire time plus WRITE_STALL_S."""
+    import smhw.drivers.serial_transport as st
+
+    monkeypatch.setattr(st, "WRITE_STALL_S", 0.2)
+    _, t = pty
+    t.set_baudrate(4_000_000)
+    data = bytes(400_000)  # far more than a pty buffers; 1 s on the wire at 4 Mbps
+    start = time.monotonic()
+    with pytest.raises(PortError, match="takes no more bytes"):
+        t.write(data)
+    assert time.monotonic() - start < 1.0 + 0.2 + 1.0
+
+
 def test_port_already_open_elsewhere() -> None:
     master, slave = os.openpty()
     name = os.ttyname(slave)

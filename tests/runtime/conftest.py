@@ -141,33 +141,50 @@ def column(header: list[str], rows: list[list[str]], name: str) -> list[float]:
 # -- smhw sim serve on a pseudo-terminal ----------------------------------------------------------
 
 
-@pytest.fixture
-def serve(tmp_path: Path) -> Iterator[object]:
-    """``serve("--servo", "1=xl430-w250", ...)`` starts ``smhw sim serve``; returns its pty path."""
-    procs: list[subprocess.Popen[str]] = []
+class Servers:
+    """``serve("--servo", "1=xl430-w250", ...)`` starts ``smhw sim serve`` and returns its pty path;
+    ``serve.kill(pty)`` kills that server at once (the adapter pulled out)."""
 
-    def start(*args: str) -> str:
+    def __init__(self, cwd: Path) -> None:
+        self.cwd = cwd
+        self.procs: dict[str, subprocess.Popen[str]] = {}
+
+    def __call__(self, *args: str) -> str:
         proc = subprocess.Popen(
             [SMHW, "sim", "serve", "--quiet", *args],
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
             text=True,
-            cwd=tmp_path,
+            cwd=self.cwd,
         )
-        procs.append(proc)
         assert proc.stdout is not None
         ready, _, _ = select.select([proc.stdout], [], [], 30)
-        assert ready, "smhw sim serve printed no pty path"
-        return proc.stdout.readline().strip()
-
-    yield start
-    for proc in procs:
-        proc.terminate()
-        try:
-            proc.wait(timeout=5)
-        except subprocess.TimeoutExpired:
+        if not ready:
             proc.kill()
-            proc.wait()
+            raise AssertionError("smhw sim serve printed no pty path")
+        pty = proc.stdout.readline().strip()
+        self.procs[pty] = proc
+        return pty
+
+    def kill(self, pty: str) -> None:
+        self.procs[pty].kill()
+        self.procs[pty].wait()
+
+    def stop_all(self) -> None:
+        for proc in self.procs.values():
+            proc.terminate()
+            try:
+                proc.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+
+
+@pytest.fixture
+def serve(tmp_path: Path) -> Iterator[Servers]:
+    servers = Servers(tmp_path)
+    yield servers
+    servers.stop_all()
 
 
 def wait_for_rows(path: Path, n: int, proc: subprocess.Popen[str], timeout: float = 60.0) -> None:

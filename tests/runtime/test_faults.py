@@ -10,11 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from smhw.drivers import open_bus
 from smhw.model.targets import Target
-from smhw.runtime import CycleInfo, PlayResult, Puppet, load_puppet
+from smhw.runtime import CycleInfo, PlayResult, Puppet, load_puppet, play
 from smhw.sim import SimBus
 
-from .conftest import ARM, Goals, assert_goals_safe, column, read_csv, run_show, sims_for
+from .conftest import ARM, Goals, Servers, assert_goals_safe, column, read_csv, run_show, sims_for
 
 
 class At:
@@ -254,3 +255,39 @@ def test_a_servo_whose_torque_drops_is_caught(tmp_path: Path, reach: list[Target
     assert result.policy == "hold"  # the fault policy: the rest holds where it was
     assert _torque(sims, p) == [1, 0, 1, 1]
     assert set(result.torque_on_at_end) == {"shoulder", "wrist", "grip"}
+
+
+def test_an_adapter_pulled_mid_show_ends_the_rest_of_the_puppet_torque_safe(
+    tmp_path: Path, reach: list[Target], serve: Servers
+) -> None:
+    """Two buses over two ``smhw sim serve`` ptys, and one server killed mid-show: like a USB
+    adapter pulled out, every call on its port now fails, flushing input included. Nothing
+    escapes, its servos are reported (they can hear nothing), and the other bus ramps to rest and
+    turns torque off."""
+    text = ARM.read_text().replace("[buses.main]", "[buses.b]\nbaud = 1_000_000\n\n[buses.main]")
+    text = text.replace('bus = "main"\nid = 3', 'bus = "b"\nid = 3').replace(
+        'bus = "main"\nid = 4', 'bus = "b"\nid = 4'
+    )
+    config = tmp_path / "two.toml"
+    config.write_text(text)
+    puppet = load_puppet(config)
+    main = serve("--servo", "1=xl430-w250", "--servo", "2=xl430-w250", "--baud", "1000000")
+    b = serve("--servo", "3=xl330-m288", "--servo", "4=xl330-m288", "--baud", "1000000")
+    hook = At(0.6, lambda: serve.kill(b))
+    out = tmp_path / "show.csv"
+    result = play(
+        puppet,
+        reach,
+        {"main": f"dynamixel://{main}", "b": f"dynamixel://{b}"},
+        record=out,
+        hooks=[hook],
+        handle_signals=False,
+    )
+    assert hook.cycle is not None
+    assert result.reason == "fault" and result.policy == "rest"
+    assert {e.servo for e in result.faults} == {"wrist", "grip"}
+    assert all(e.cause == "bus error" and "is gone" in str(e) for e in result.faults)
+    assert result.torque_on_at_end == ("wrist", "grip")
+    _intact(out, result)
+    with open_bus(f"dynamixel://{main}?baud=1000000") as bus:
+        assert [bus.read(i, "torque_enable") for i in (1, 2)] == [0, 0]
