@@ -70,12 +70,27 @@ WRITE_STALL_S = 1.0
 (a pseudo-terminal whose other end stopped reading; a wedged adapter)."""
 
 
+_GONE = (errno.EIO, errno.ENXIO, errno.ENODEV)
+"""What a port whose device went away (a USB adapter pulled out) answers."""
+
+
+def _errno(exc: BaseException | None) -> int | None:
+    """The OS error number behind ``exc``, also when pyserial re-raised it as a message
+    (``SerialException("Could not configure port: ...")`` keeps it only in ``__context__``)."""
+    while exc is not None:
+        code = getattr(exc, "errno", None)
+        if code is None and exc.args and isinstance(exc.args[0], int):
+            code = exc.args[0]
+        if code is not None:
+            return int(code)
+        exc = exc.__context__
+    return None
+
+
 def port_error(port: str, exc: BaseException, *, opened: bool = False) -> PortError:
     """The PortError a user can act on for an OSError/SerialException raised by ``port``;
     ``opened``: the port was in use, so a missing device means it went away."""
-    code = getattr(exc, "errno", None)
-    if code is None and exc.args and isinstance(exc.args[0], int):
-        code = exc.args[0]
+    code = _errno(exc)
     missing = code == errno.ENOENT or (code is None and not os.path.exists(port))
     if missing and opened:
         return PortError(f"serial port {port} is gone (adapter unplugged?): {exc}", port=port)
@@ -85,7 +100,7 @@ def port_error(port: str, exc: BaseException, *, opened: bool = False) -> PortEr
         return PortError(_permission_message(port), port=port)
     if code in (errno.EBUSY, errno.EAGAIN, errno.EWOULDBLOCK) or "exclusively lock" in str(exc):
         return PortError(f"serial port {port} is busy: another program has it open", port=port)
-    if code in (errno.EIO, errno.ENXIO, errno.ENODEV):
+    if code in _GONE:
         return PortError(f"serial port {port} is gone (adapter unplugged?): {exc}", port=port)
     return PortError(f"serial port {port}: {exc}", port=port)
 
@@ -120,6 +135,8 @@ class SerialTransport:
         try:
             self._serial.baudrate = int(baudrate)
         except (*PORT_ERRORS, ValueError) as exc:
+            if _errno(exc) in _GONE:
+                raise port_error(self.name, exc, opened=True) from exc
             raise PortError(f"serial port {self.name} refuses {baudrate} bps: {exc}", port=self.name) from exc
         self._baud = int(baudrate)
         self._byte_time = BITS_PER_BYTE / self._baud

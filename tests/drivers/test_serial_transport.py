@@ -79,6 +79,8 @@ def test_a_gone_port_raises_port_errors_and_closes_quietly(pty: tuple[int, Seria
         t.reset_input()
     with pytest.raises(PortError, match="is gone"):
         t.write(b"\xff\xff\xfd\x00")
+    with pytest.raises(PortError, match="is gone"):  # not "refuses 57600 bps"
+        t.set_baudrate(57_600)
     t.close()
     t.close()
 
