@@ -92,8 +92,9 @@ def port_error(port: str, exc: BaseException, *, opened: bool = False) -> PortEr
     ``opened``: the port was in use, so a missing device means it went away."""
     code = _errno(exc)
     missing = code == errno.ENOENT or (code is None and not os.path.exists(port))
+    why = os.strerror(code).lower() if code is not None else str(exc)  # not termios' "(5, '...')"
     if missing and opened:
-        return PortError(f"serial port {port} is gone (adapter unplugged?): {exc}", port=port)
+        return PortError(f"serial port {port} is gone (adapter unplugged?): {why}", port=port)
     if missing:
         return PortError(_missing_port_message(port), port=port)
     if code in (errno.EACCES, errno.EPERM):
@@ -101,7 +102,7 @@ def port_error(port: str, exc: BaseException, *, opened: bool = False) -> PortEr
     if code in (errno.EBUSY, errno.EAGAIN, errno.EWOULDBLOCK) or "exclusively lock" in str(exc):
         return PortError(f"serial port {port} is busy: another program has it open", port=port)
     if code in _GONE:
-        return PortError(f"serial port {port} is gone (adapter unplugged?): {exc}", port=port)
+        return PortError(f"serial port {port} is gone (adapter unplugged?): {why}", port=port)
     return PortError(f"serial port {port}: {exc}", port=port)
 
 

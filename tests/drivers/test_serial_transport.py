@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import errno
 import os
+import termios
 import threading
 import time
 from collections.abc import Iterator
@@ -122,6 +123,11 @@ def test_error_messages_say_what_to_do() -> None:
     assert "gone (adapter unplugged?)" in str(gone)
     missing = port_error("/dev/ttyUSB9", FileNotFoundError(errno.ENOENT, "No such file"))
     assert "serial port /dev/ttyUSB9 does not exist; ports on this machine:" in str(missing)
+    # termios.error (a pulled adapter's tcflush) carries a bare tuple; the message is the OS's
+    flushed = port_error("/dev/ttyUSB0", termios.error(errno.EIO, "Input/output error"), opened=True)
+    assert str(flushed) == "serial port /dev/ttyUSB0 is gone (adapter unplugged?): input/output error"
+    vanished = port_error("/dev/ttyUSB9", FileNotFoundError(errno.ENOENT, "No such file"), opened=True)
+    assert "/dev/ttyUSB9 is gone (adapter unplugged?)" in str(vanished)  # it was there when opened
 
 
 # -- the FTDI latency timer, on a fake sysfs tree -------------------------------------------------
