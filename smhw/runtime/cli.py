@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import time
 from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Literal
@@ -175,27 +176,34 @@ def _run(args: argparse.Namespace, err: Console, out: Console) -> int:
     )
     task = progress.add_task("ramp-in", total=None, t=0.0, overruns=0, faults=0)
     last = [0.0]
+    drawing = [True]
 
     def tick(session: Session, t: float, duration: float) -> None:
         # Drawn from the loop itself, 4 times a second, and only when the cycle left enough time
         # before the next deadline: a refresh costs 0.5-1.5 ms of Python.
         now = time.perf_counter()
-        if session.phase != "done" and (now - last[0] < 0.25 or session.slack() < REFRESH_SLACK_S):
+        if not drawing[0] or (
+            session.phase != "done" and (now - last[0] < 0.25 or session.slack() < REFRESH_SLACK_S)
+        ):
             return
         last[0] = now
         wd = session.watchdog
-        progress.update(
-            task,
-            description=session.phase,
-            total=duration if duration < float("inf") else None,
-            completed=min(max(t, 0.0), duration),
-            t=t,
-            overruns=session.ticker.overruns,
-            faults=len(wd.events) if wd is not None else 0,
-        )
-        progress.refresh()
+        try:
+            progress.update(
+                task,
+                description=session.phase,
+                total=duration if duration < float("inf") else None,
+                completed=min(max(t, 0.0), duration),
+                t=t,
+                overruns=session.ticker.overruns,
+                faults=len(wd.events) if wd is not None else 0,
+            )
+            progress.refresh()
+        except OSError:  # the terminal is gone (hang-up): the show still ends by its policy
+            drawing[0] = False
 
-    with progress:
+    progress.start()
+    try:
         result = play(
             puppet,
             show,
@@ -206,7 +214,11 @@ def _run(args: argparse.Namespace, err: Console, out: Console) -> int:
             pace=1.0 if args.realtime else 0.0,
             progress=tick,
         )
-    print_summary(result, out)
+    finally:
+        with contextlib.suppress(OSError):
+            progress.stop()
+    with contextlib.suppress(OSError):  # nobody to read it after a hang-up; the exit code stays
+        print_summary(result, out)
     if result.torque_on_at_end and result.policy != "hold":
         return EXIT_FAULT
     if result.reason == "interrupted":

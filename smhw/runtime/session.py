@@ -900,9 +900,18 @@ def warm_up(body: Body, targets: Sequence[Target]) -> None:
     scratch.record_row()
 
 
+STOP_SIGNALS = tuple(
+    getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name)
+)
+"""The signals that stop a show by its policy (SIGHUP does not exist on Windows)."""
+
+
 @contextlib.contextmanager
 def interrupt_handlers(session: Session) -> Iterator[None]:
-    """SIGINT and SIGTERM stop the show per policy; a second one turns torque off at once."""
+    """SIGINT, SIGTERM and SIGHUP stop the show per policy; a second one turns torque off at once.
+
+    SIGHUP is the terminal going away (a closed window, a dropped SSH session): by default it
+    kills the process on the spot, leaving every servo holding its last goal with torque on."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -910,7 +919,7 @@ def interrupt_handlers(session: Session) -> Iterator[None]:
     def handler(signum: int, frame: FrameType | None) -> None:
         session.interrupt()
 
-    old = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+    old = {sig: signal.signal(sig, handler) for sig in STOP_SIGNALS}
     try:
         yield
     finally:

@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import fcntl
+import os
+import select
 import signal
 import subprocess
+import termios
 import time
 from pathlib import Path
 
@@ -14,7 +18,7 @@ from smhw.errors import ConfigError
 from smhw.runtime import load_puppet
 from smhw.runtime.cli import bus_targets
 
-from .conftest import ARM, REACH, SMHW, read_csv, wait_for_rows
+from .conftest import ARM, REACH, SMHW, Servers, read_csv, wait_for_rows
 
 SERVOS = (
     "--servo",
@@ -141,6 +145,38 @@ def test_ctrl_c_ramps_to_rest_turns_torque_off_and_keeps_the_recording(tmp_path:
 
     for (_, present), s in zip(state, puppet.servos, strict=True):
         assert abs(present - s.calibration.ticks(rest_angle(puppet, s))) < 15  # it came to rest
+
+
+def test_closing_the_terminal_ramps_to_rest_and_turns_torque_off(tmp_path: Path, serve: Servers) -> None:
+    """``smhw play`` in a terminal that goes away mid-show (a closed window, a dropped SSH
+    session): the kernel sends SIGHUP, whose default would kill the process with every servo still
+    holding under torque, and the progress bar and summary can no longer be written."""
+    pty = serve(*SERVOS, "--baud", "1000000")
+    out = tmp_path / "show.csv"
+    master, slave = os.openpty()
+
+    def own_terminal() -> None:  # the child's controlling terminal: the pty's slave end
+        fcntl.ioctl(0, termios.TIOCSCTTY, 0)
+
+    proc = subprocess.Popen(
+        [SMHW, "play", str(REACH), "--config", str(ARM), "--bus", f"dynamixel://{pty}", "--record", str(out),
+         "--duration", "20"],
+        stdin=slave, stdout=slave, stderr=slave, cwd=tmp_path,
+        start_new_session=True, preexec_fn=own_terminal,
+    )  # fmt: skip
+    os.close(slave)
+    try:
+        deadline = time.monotonic() + 60
+        while (not out.exists() or out.read_text().count("\n") < 180) and time.monotonic() < deadline:
+            if select.select([master], [], [], 0.05)[0]:
+                os.read(master, 65536)  # the progress bar; keeps the terminal from filling up
+        assert proc.poll() is None, "smhw play ended before the terminal was closed"
+    finally:
+        os.close(master)  # the terminal goes away
+    assert proc.wait(timeout=60) == 130
+    header, rows = read_csv(out)
+    assert all(len(r) == len(header) for r in rows) and len(rows) > 180
+    assert [torque for torque, _ in _servo_state(pty)] == [0, 0, 0, 0]
 
 
 def test_a_second_ctrl_c_turns_torque_off_at_once(tmp_path: Path, serve: object) -> None:
