@@ -7,9 +7,10 @@ servo columns) extend the same scheme: ``t``, then ``<chain>.x|y|z`` for every C
 
 from __future__ import annotations
 
+import contextlib
+import io
 from pathlib import Path
 from types import TracebackType
-from typing import TextIO
 
 import numpy as np
 from numpy.typing import NDArray
@@ -33,35 +34,62 @@ def model_columns(body: Body) -> list[str]:
     return ["t", *end_point_columns(body), *joint_columns(body)]
 
 
+class RecordingError(SmhwError):
+    """The recording cannot be written (disk full, the drive pulled out): the rows already
+    written are in the file, each one whole."""
+
+
 class CsvRecorder:
-    """Writes rows as they come and flushes after each batch, so an interrupted run keeps its data."""
+    """Writes rows as they come, each batch handed to the OS at once (the file is unbuffered), so an
+    interrupted or killed run keeps its data; a failing write leaves only whole rows behind."""
 
     def __init__(self, path: str | Path, columns: list[str], precision: int = 9) -> None:
         self.path = Path(path)
         self.columns = list(columns)
         self._fmt = f"%.{precision}g"
-        try:
-            self._file: TextIO = self.path.open("w", encoding="utf-8", newline="")
-        except OSError as exc:
-            raise SmhwError(f"{self.path}: cannot write the recording ({exc.strerror})") from None
-        self._file.write(",".join(self.columns) + "\n")
-        self._file.flush()
         self.rows = 0
+        self._size = 0  # bytes in the file: the header and whole rows
+        try:
+            self._file: io.FileIO = io.FileIO(self.path, "w")
+        except OSError as exc:
+            raise RecordingError(f"{self.path}: cannot write the recording ({exc.strerror})") from None
+        self._put(",".join(self.columns) + "\n")
+
+    def _put(self, text: str) -> None:
+        """Write ``text``; a failure cuts the file back to its whole rows and raises RecordingError."""
+        data = text.encode("utf-8")
+        try:
+            view = memoryview(data)
+            while view:
+                view = view[self._file.write(view) or 0 :]
+        except OSError as exc:
+            with contextlib.suppress(OSError):
+                self._file.truncate(self._size)
+            with contextlib.suppress(OSError):
+                self._file.close()
+            saved = f"the {self.rows} rows before it are in the file" if self.rows else "nothing was recorded"
+            raise RecordingError(
+                f"{self.path}: cannot write the recording ({exc.strerror or exc}); {saved}"
+            ) from None
+        self._size += len(data)
 
     def write(self, rows: NDArray[np.float64]) -> None:
-        """Append rows (n, len(columns)) and flush."""
+        """Append rows (n, len(columns))."""
         if rows.size == 0:
             return
         if rows.ndim != 2 or rows.shape[1] != len(self.columns):
             raise ValueError(f"rows must have {len(self.columns)} columns, got shape {rows.shape}")
-        np.savetxt(self._file, rows, fmt=self._fmt, delimiter=",")
-        self._file.flush()
+        out = io.StringIO()
+        np.savetxt(out, rows, fmt=self._fmt, delimiter=",")
+        self._put(out.getvalue())
         self.rows += rows.shape[0]
 
+    @property
+    def closed(self) -> bool:
+        return self._file.closed
+
     def close(self) -> None:
-        if not self._file.closed:
-            self._file.flush()
-            self._file.close()
+        self._file.close()
 
     def __enter__(self) -> CsvRecorder:
         return self

@@ -223,4 +223,6 @@ def _run(args: argparse.Namespace, err: Console, out: Console) -> int:
         return EXIT_FAULT
     if result.reason == "interrupted":
         return EXIT_INTERRUPTED
+    if result.recording_error:  # the recording asked for is incomplete, even if the show was not
+        return EXIT_FAULT
     return EXIT_FAULT if result.reason == "fault" else 0

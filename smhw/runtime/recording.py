@@ -51,6 +51,5 @@ class RuntimeRecorder(CsvRecorder):
         line = self._row_fmt % values
         if "nan" in line:  # empty cells for values not known this cycle ("nan" is no number's text)
             line = line.replace(",nan", ",")
-        self._file.write(line)
-        self._file.flush()
+        self._put(line)
         self.rows += 1

@@ -36,10 +36,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smhw.drivers import BusError, GroupRead, PortError
-from smhw.errors import ConfigError
+from smhw.errors import ConfigError, SmhwError
 from smhw.model.chains import Body
 from smhw.model.controller import Controller
 from smhw.model.generate import default_duration
+from smhw.model.recording import RecordingError
 from smhw.model.targets import Target
 from smhw.runtime.buses import BusTarget, Link, LockStep, Outcome, clock_for, open_links
 from smhw.runtime.checks import (
@@ -68,7 +69,7 @@ log = logging.getLogger("smhw.runtime")
 F64 = NDArray[np.float64]
 BOOL = NDArray[np.bool_]
 Phase = Literal["ramp-in", "show", "ramp-out", "done"]
-StopReason = Literal["finished", "interrupted", "fault", "error"]
+StopReason = Literal["finished", "interrupted", "fault", "recording", "error"]
 
 PRESENT_READ_TRIES = 3
 TORQUE_OFF_PATIENCE = 0.5
@@ -141,6 +142,8 @@ class PlayResult:
     recording: Path | None
     rows: int
     slow_postponed: int = 0
+    recording_error: str | None = None
+    """Why the recording stopped being written (the show was then stopped by the stop policy)."""
     """Cycles in which a due slow-register read waited because the cycle had no time left for it."""
 
     @property
@@ -245,6 +248,7 @@ class Session:
         self._rest_of_cycle = Recent()
         """What a cycle takes after its read phase (model, write, record)."""
         self.recorder: RuntimeRecorder | None = None
+        self.recording_error: str | None = None
         self.hooks: list[CycleHook] = []
         self._show_k0 = 0
         self._ramp: Ramp | None = None
@@ -436,9 +440,12 @@ class Session:
                     progress(self, self._t(k), self.duration)
                 if pacer.enabled:  # real time only: no clock reading for nothing on a virtual clock
                     pacer.idle(self.slack())
-        except BaseException:
+        except BaseException as exc:
             self.reason = "error"
-            log.exception("runtime error; ending torque-safe")
+            if isinstance(exc, SmhwError):  # a message for the user, not a bug: no traceback
+                log.error("%s; ending torque-safe", exc)
+            else:
+                log.exception("runtime error; ending torque-safe")
             with contextlib.suppress(BaseException):
                 self._safe_end()
             raise
@@ -538,13 +545,20 @@ class Session:
             self._finish()
 
     def _record(self, row: F64, q_cmd: F64, hook_values: list[float]) -> None:
-        if self.recorder is None:
+        if self.recorder is None or self.recording_error is not None:
             return
         measured = self.jmap.joints_from_servos(q_cmd, self.jmap.angles(self.ticks), self.fresh)
         measured = np.where(self.jmap.driven & self._joint_fresh(), measured, np.nan)
         if not hook_values and self.hooks:
             hook_values = [math.nan] * sum(len(h.columns) for h in self.hooks)
-        self.recorder.write_cycle(row, measured, self.ticker.last_period, hook_values)
+        try:
+            self.recorder.write_cycle(row, measured, self.ticker.last_period, hook_values)
+        except RecordingError as exc:
+            # A show the user asked to record stops rather than go on unrecorded, but by the
+            # stop policy (a ramp to rest), not by dropping torque mid-move.
+            self.recording_error = str(exc)
+            log.error("%s; stopping the show", exc)
+            self.request_stop("recording")
 
     # ---- the phases ---------------------------------------------------------------------------
 
@@ -872,6 +886,7 @@ class Session:
             recording=self.recorder.path if self.recorder is not None else None,
             rows=self.recorder.rows if self.recorder is not None else 0,
             slow_postponed=sum(q.postponed for q in self._slow_queue.values()),
+            recording_error=self.recording_error,
         )
 
     def close(self) -> None:

@@ -13,6 +13,7 @@ REASONS = {
     "finished": "the show finished",
     "interrupted": "interrupted",
     "fault": "stopped by the watchdog",
+    "recording": "stopped: the recording could not be written",
     "error": "stopped by an error",
 }
 POLICIES = {
@@ -43,6 +44,8 @@ def print_summary(result: PlayResult, console: Console) -> None:
     if result.torque_on_at_end and result.policy != "hold":
         names = ", ".join(result.torque_on_at_end)
         console.print(f"[red bold]torque off NOT acknowledged by: {names}: switch their power off[/]")
+    if result.recording_error:
+        console.print(f"[red bold]recording:[/] {result.recording_error}")
     for f in result.findings:
         console.print(f"[yellow]start-up warning:[/] {f}")
     for e in result.faults:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import fcntl
 import os
+import resource
 import select
 import signal
 import subprocess
@@ -287,3 +288,48 @@ def test_play_in_process_leaves_the_callers_logging_alone(tmp_path: Path) -> Non
         assert (log.handlers, log.propagate) == before
     finally:
         log.removeHandler(mine)
+
+
+# ---- the recording cannot be written: a full disk, a file size limit ----------------------------
+
+
+def _play_limited(fsize: int, *args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
+    """``smhw play`` with files limited to ``fsize`` bytes (RLIMIT_FSIZE; SIGXFSZ ignored, so a
+    write past it fails with EFBIG as on a full disk). A short run first fills the caches (numba's
+    compiled kernels) that the limited run must not have to write."""
+
+    def limit() -> None:
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (fsize, resource.RLIM_INFINITY))
+
+    _play(str(REACH), "--config", str(ARM), "--bus", "sim", "--duration", "0.2", "--quiet", cwd=cwd)
+    return subprocess.run(
+        [SMHW, "play", *args], capture_output=True, text=True, cwd=cwd, timeout=120, preexec_fn=limit
+    )
+
+
+def test_a_recording_that_fills_the_disk_stops_the_show_by_its_policy(tmp_path: Path) -> None:
+    out = tmp_path / "show.csv"
+    args = (str(REACH), "--config", str(ARM), "--bus", "sim", "--record", str(out), "--quiet")
+    r = _play_limited(30_000, *args, cwd=tmp_path)
+    assert r.returncode == 1, r.stderr
+    said = " ".join(r.stdout.split())  # rich wraps long lines
+    assert "stopped: the recording could not be written" in said
+    assert "ramped to rest, torque off" in said
+    squeezed = "".join(r.stdout.split())  # a long path may be folded anywhere
+    assert f"{out}:cannotwritetherecording(Filetoolarge);the" in squeezed
+    assert "Traceback" not in r.stderr
+    text = out.read_text()
+    assert len(text) <= 30_000 and text.endswith("\n")
+    header, rows = read_csv(out)
+    assert len(rows) > 100 and all(len(row) == len(header) for row in rows)  # whole rows only
+    shown = [float(row[0]) for row in rows]
+    assert 0.0 < shown[-1] < 2.9  # it stopped during the show, not after it
+
+
+def test_a_recording_that_cannot_start_is_an_error_before_the_show(tmp_path: Path) -> None:
+    args = (str(REACH), "--config", str(ARM), "--bus", "sim", "--record", "/dev/full", "--quiet")
+    r = _play(*args, cwd=tmp_path)
+    assert r.returncode == 2
+    assert "smhw play: error: /dev/full: cannot write the recording (No space left on device)" in r.stderr
+    assert "Traceback" not in r.stderr
