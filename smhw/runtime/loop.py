@@ -119,21 +119,28 @@ class Ticker:
 
 
 class _Series:
-    """A growing float array without per-sample allocation."""
+    """A growing float array in fixed blocks: adding a sample never copies the earlier ones, so a
+    long show has no pause when its history outgrows a block (doubling one array would copy it
+    all, tens of milliseconds after hours at 500 Hz)."""
+
+    BLOCK = 1 << 16
 
     def __init__(self) -> None:
-        self._data = np.empty(4096)
+        self._blocks: list[NDArray[np.float64]] = [np.empty(self.BLOCK)]
+        self._i = 0  # next free slot in the last block
         self._n = 0
 
     def add(self, x: float) -> None:
-        if self._n == self._data.size:
-            self._data = np.concatenate([self._data, np.empty(self._data.size)])
-        self._data[self._n] = x
+        if self._i == self.BLOCK:
+            self._blocks.append(np.empty(self.BLOCK))
+            self._i = 0
+        self._blocks[-1][self._i] = x
+        self._i += 1
         self._n += 1
 
     def __len__(self) -> int:
         return self._n
 
     def values(self) -> NDArray[np.float64]:
-        out: NDArray[np.float64] = self._data[: self._n].copy()
+        out: NDArray[np.float64] = np.concatenate([*self._blocks[:-1], self._blocks[-1][: self._i]])
         return out

@@ -185,3 +185,19 @@ def test_a_one_minute_show_on_the_virtual_clock(arm: Puppet) -> None:
     assert result.timing.overruns == 0
     assert sims["main"].clock.now() > 60.0
     assert assert_goals_safe(arm, goals) > 4 * 6000
+
+
+def test_timing_history_grows_in_blocks_without_copying(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Hours of cycles: the per-cycle history must not be copied as it grows (a copy of a long
+    history is a pause mid-show), and the statistics still see every sample."""
+    from smhw.runtime.loop import _Series
+
+    monkeypatch.setattr(_Series, "BLOCK", 4)
+    series = _Series()
+    first = series._blocks[0]
+    for x in range(11):
+        series.add(float(x))
+    assert series._blocks[0] is first and len(series._blocks) == 3
+    assert len(series) == 11 and series.values().tolist() == [float(x) for x in range(11)]
+    empty = _Series()
+    assert len(empty) == 0 and empty.values().size == 0
