@@ -1,8 +1,9 @@
 """A real serial port as a :class:`smhw.transport.Transport` (pyserial for setup, the fd for I/O).
 
-Reads wait in the kernel (``poll``) until bytes arrive or the deadline passes; when part of a
-reply is in, the rest cannot arrive faster than the baud rate allows, so the reader sleeps for
-that wire time instead of waking once per byte. Nothing busy-polls.
+Reads wait in the kernel (``select``: macOS's ``poll`` does not support devices and reports a
+serial port as invalid) until bytes arrive or the deadline passes; when part of a reply is in,
+the rest cannot arrive faster than the baud rate allows, so the reader sleeps for that wire time
+instead of waking once per byte. Nothing busy-polls.
 
 Opening errors are turned into :class:`~smhw.drivers.errors.PortError` messages a user can act
 on: a missing device lists the ports that exist, a permission problem says to join the
@@ -27,7 +28,7 @@ from smhw.drivers.errors import PortError
 BITS_PER_BYTE = 10
 HANG_UP_CONFIRM_S = 1e-3
 COALESCE_MIN_S = 150e-6
-"""Below this much remaining wire time, poll again rather than sleep (a sleep costs ~60 µs)."""
+"""Below this much remaining wire time, wait in select again rather than sleep (a sleep costs ~60 µs)."""
 
 
 def existing_ports() -> list[str]:
@@ -124,8 +125,6 @@ class SerialTransport:
         self._fd = self._serial.fileno()
         self._baud = int(baudrate)
         self._byte_time = BITS_PER_BYTE / self._baud
-        self._poll = select.poll()
-        self._poll.register(self._fd, select.POLLIN | select.POLLERR | select.POLLHUP)
         self._closed = False
 
     @property
@@ -171,8 +170,8 @@ class SerialTransport:
     def read(self, n: int, deadline: float) -> bytes:
         buf = bytearray()
         fd = self._fd
-        hung_up = False
-        hung_up_since: float | None = None
+        woke = False  # select() said the port is readable
+        empty_since: float | None = None
         try:
             while len(buf) < n:
                 try:
@@ -181,19 +180,19 @@ class SerialTransport:
                     chunk = b""
                 if chunk:
                     buf += chunk
-                    hung_up_since = None
+                    empty_since = None
                     continue
-                if hung_up:
-                    # A gone device keeps reporting a hang-up with nothing to read; a transient
-                    # report is not worth failing a transaction over, so it must last 1 ms.
+                if woke:
+                    # Readable with nothing to read is how a gone device looks (a hang-up); a
+                    # transient one is not worth failing a transaction over, so it must last 1 ms.
                     now = time.monotonic()
-                    if hung_up_since is None:
-                        hung_up_since = now
-                    elif now - hung_up_since >= HANG_UP_CONFIRM_S:
+                    if empty_since is None:
+                        empty_since = now
+                    elif now - empty_since >= HANG_UP_CONFIRM_S:
                         raise PortError(
                             f"serial port {self.name} is gone (adapter unplugged?)", port=self.name
                         )
-                    hung_up = False
+                    woke = False
                     time.sleep(HANG_UP_CONFIRM_S / 5)
                     continue
                 remaining = deadline - time.monotonic()
@@ -205,12 +204,9 @@ class SerialTransport:
                     if wire > COALESCE_MIN_S:
                         time.sleep(min(wire, remaining))
                         continue
-                hung_up = any(
-                    event & (select.POLLHUP | select.POLLERR | select.POLLNVAL)
-                    for _, event in self._poll.poll(remaining * 1000.0)
-                )
-                if not hung_up:
-                    hung_up_since = None
+                woke = bool(select.select((fd,), (), (), remaining)[0])
+                if not woke:
+                    empty_since = None
         except PortError:
             raise
         except OSError as exc:

@@ -86,6 +86,22 @@ def test_a_gone_port_raises_port_errors_and_closes_quietly(pty: tuple[int, Seria
     t.close()
 
 
+def test_a_hung_up_port_is_gone_at_once_not_at_the_deadline(pty: tuple[int, SerialTransport]) -> None:
+    """A USB adapter pulled out: its tty is hung up, so it reads as readable with nothing to read
+    (EOF) for good. TIOCVHANGUP makes the pty look just like that."""
+    import fcntl
+
+    _, t = pty
+    try:
+        fcntl.ioctl(t._fd, getattr(termios, "TIOCVHANGUP", 0x5437))
+    except OSError as exc:
+        pytest.skip(f"cannot hang up a pty here: {exc}")
+    start = t.now()
+    with pytest.raises(PortError, match="is gone"):
+        t.read(4, start + 5.0)
+    assert t.now() - start < 2.0  # a millisecond's confirmation, not the 5 s deadline
+
+
 def test_a_write_nobody_takes_fails_instead_of_hanging(
     pty: tuple[int, SerialTransport], monkeypatch: pytest.MonkeyPatch
 ) -> None:
