@@ -115,14 +115,26 @@ def load_show(
     return load_targets(path, puppet.body)
 
 
+def _quiet_console(**kwargs: object) -> Console:
+    """A rich console that falls silent when its reader goes away (a closed pipe: ``| tee`` that
+    died, a dropped ``ssh host smhw play``). rich's own reaction is ``SystemExit``, raised from
+    whatever printed: a warning logged mid-show would abort it with torque off at once."""
+    from rich.console import Console
+
+    class QuietOnClose(Console):
+        def on_broken_pipe(self) -> None:
+            self.quiet = True
+
+    return QuietOnClose(**kwargs)  # type: ignore[arg-type]
+
+
 def run(args: argparse.Namespace) -> int:
     import logging
 
-    from rich.console import Console
     from rich.logging import RichHandler
 
-    err = Console(stderr=True)
-    out = Console()
+    err = _quiet_console(stderr=True)
+    out = _quiet_console()
     # The runtime's warnings go to the progress console for this command only; the logger is
     # restored afterwards so a caller that runs the CLI in-process keeps its own logging.
     log = logging.getLogger("smhw.runtime")

@@ -333,3 +333,23 @@ def test_a_recording_that_cannot_start_is_an_error_before_the_show(tmp_path: Pat
     assert r.returncode == 2
     assert "smhw play: error: /dev/full: cannot write the recording (No space left on device)" in r.stderr
     assert "Traceback" not in r.stderr
+
+
+def test_a_reader_that_goes_away_changes_nothing_in_the_show(tmp_path: Path) -> None:
+    """stdout and stderr are pipes whose reader has gone (``| tee`` died, ``ssh`` dropped): the
+    warnings, progress and summary are lost, nothing else is. On the virtual clock the show's
+    recording is byte for byte the one a run with a live reader makes, the fault policy's ramp to
+    rest included, and the exit status is the same."""
+    args = [SMHW, "play", str(REACH), "--config", str(ARM), "--bus", "sim", "--faults", "unplug@4:1.5"]
+    live = subprocess.run(
+        [*args, "--record", "live.csv"], capture_output=True, text=True, cwd=tmp_path, timeout=120
+    )
+    assert live.returncode == 1 and "no reply" in live.stderr  # the fault warned on stderr mid-show
+    proc = subprocess.Popen(
+        [*args, "--record", "gone.csv"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=tmp_path
+    )
+    assert proc.stdout is not None and proc.stderr is not None
+    proc.stdout.close()
+    proc.stderr.close()
+    assert proc.wait(timeout=120) == live.returncode
+    assert (tmp_path / "gone.csv").read_bytes() == (tmp_path / "live.csv").read_bytes()
