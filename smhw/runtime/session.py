@@ -207,6 +207,8 @@ class Session:
         self.reason: StopReason = "finished"
         self.policy: Policy = self.spec.stop
         self._stop_request: StopReason | None = None
+        self._interrupted = False
+        self._hung_up = False
         self._off_now = False
         self._disable: dict[str, list[int]] = {}
         self._links = open_links(puppet, buses)
@@ -295,11 +297,20 @@ class Session:
         self._off_now = True
 
     def interrupt(self) -> None:
-        """Ctrl-C: first a stop with the policy; again while ramping or stopping, torque off at once."""
-        if self._stop_request is None and self.phase != "ramp-out":
+        """Ctrl-C: first a stop with the policy; again, or during the ramp to rest, torque off at once.
+
+        After a hang-up the first one only stops: a closed session's SIGTERM is nobody asking twice."""
+        first = not self._interrupted
+        self._interrupted = True
+        if first and (self.phase != "ramp-out" or self._hung_up):
             self.request_stop("interrupted")
         else:
             self.request_off()
+
+    def hang_up(self) -> None:
+        """The terminal went away: stop with the policy, never torque off at once."""
+        self._hung_up = True
+        self.request_stop("interrupted")
 
     # ---- start-up ----------------------------------------------------------------------------
 
@@ -915,26 +926,32 @@ def warm_up(body: Body, targets: Sequence[Target]) -> None:
     scratch.record_row()
 
 
-STOP_SIGNALS = tuple(
-    getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name)
-)
-"""The signals that stop a show by its policy (SIGHUP does not exist on Windows)."""
+HANG_UP = getattr(signal, "SIGHUP", None)
+"""The terminal went away (no such signal on Windows)."""
 
 
 @contextlib.contextmanager
 def interrupt_handlers(session: Session) -> Iterator[None]:
-    """SIGINT, SIGTERM and SIGHUP stop the show per policy; a second one turns torque off at once.
+    """SIGINT and SIGTERM stop the show per policy, a second one turns torque off at once; SIGHUP
+    stops it per policy too.
 
     SIGHUP is the terminal going away (a closed window, a dropped SSH session): by default it
-    kills the process on the spot, leaving every servo holding its last goal with torque on."""
+    kills the process on the spot, leaving every servo holding its last goal with torque on. A
+    process started with ``nohup`` ignores it, and keeps ignoring it here."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
 
     def handler(signum: int, frame: FrameType | None) -> None:
-        session.interrupt()
+        if signum == HANG_UP:
+            session.hang_up()
+        else:
+            session.interrupt()
 
-    old = {sig: signal.signal(sig, handler) for sig in STOP_SIGNALS}
+    signals = [signal.SIGINT, signal.SIGTERM]
+    if HANG_UP is not None and signal.getsignal(HANG_UP) is not signal.SIG_IGN:
+        signals.append(HANG_UP)
+    old = {sig: signal.signal(sig, handler) for sig in signals}
     try:
         yield
     finally:

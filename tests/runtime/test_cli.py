@@ -353,3 +353,39 @@ def test_a_reader_that_goes_away_changes_nothing_in_the_show(tmp_path: Path) -> 
     proc.stderr.close()
     assert proc.wait(timeout=120) == live.returncode
     assert (tmp_path / "gone.csv").read_bytes() == (tmp_path / "live.csv").read_bytes()
+
+
+def _play_realtime(out: Path, cwd: Path, ignore_hang_up: bool = False) -> subprocess.Popen[str]:
+    def keep() -> None:
+        if ignore_hang_up:  # what nohup does before it runs the command
+            signal.signal(signal.SIGHUP, signal.SIG_IGN)
+
+    return subprocess.Popen(
+        [SMHW, "play", str(REACH), "--config", str(ARM), "--bus", "sim", "--realtime", "--record", str(out),
+         "--quiet"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=cwd, preexec_fn=keep,
+    )  # fmt: skip
+
+
+def test_a_hang_up_then_a_sigterm_still_ramps_to_rest(tmp_path: Path) -> None:
+    """Logging out can bring SIGHUP and then SIGTERM: that is one request to stop, not two."""
+    out = tmp_path / "show.csv"
+    proc = _play_realtime(out, tmp_path)
+    wait_for_rows(out, 120, proc)
+    proc.send_signal(signal.SIGHUP)
+    n = out.read_text().count("\n")
+    wait_for_rows(out, n + 10, proc)  # into the ramp to rest
+    proc.send_signal(signal.SIGTERM)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    assert "ramped to rest, torque off" in stdout
+
+
+def test_under_nohup_a_hang_up_does_not_stop_the_show(tmp_path: Path) -> None:
+    out = tmp_path / "show.csv"
+    proc = _play_realtime(out, tmp_path, ignore_hang_up=True)
+    wait_for_rows(out, 120, proc)
+    proc.send_signal(signal.SIGHUP)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 0, stderr
+    assert "the show finished at t = 2.90 s of 2.90 s" in stdout
