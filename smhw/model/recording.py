@@ -49,6 +49,7 @@ class CsvRecorder:
         self._fmt = f"%.{precision}g"
         self.rows = 0
         self._size = 0  # bytes in the file: the header and whole rows
+        self._failed: str | None = None
         try:
             self._file: io.FileIO = io.FileIO(self.path, "w")
         except OSError as exc:
@@ -56,21 +57,31 @@ class CsvRecorder:
         self._put(",".join(self.columns) + "\n")
 
     def _put(self, text: str) -> None:
-        """Write ``text``; a failure cuts the file back to its whole rows and raises RecordingError."""
+        """Write ``text``; a failure cuts the file back to its whole rows and raises RecordingError
+        (again for any later write: the file is closed)."""
+        if self._failed is not None:
+            raise RecordingError(self._failed)
         data = text.encode("utf-8")
         try:
             view = memoryview(data)
             while view:
                 view = view[self._file.write(view) or 0 :]
         except OSError as exc:
-            with contextlib.suppress(OSError):
+            try:
                 self._file.truncate(self._size)
+                kept = True
+            except OSError:  # the drive itself is gone
+                kept = False
             with contextlib.suppress(OSError):
                 self._file.close()
-            saved = f"the {self.rows} rows before it are in the file" if self.rows else "nothing was recorded"
-            raise RecordingError(
-                f"{self.path}: cannot write the recording ({exc.strerror or exc}); {saved}"
-            ) from None
+            if not self.rows:
+                saved = "nothing was recorded"
+            elif kept:
+                saved = f"the {self.rows} rows before it are in the file"
+            else:
+                saved = f"{self.rows} rows were written before it, but the file could not be tidied"
+            self._failed = f"{self.path}: cannot write the recording ({exc.strerror or exc}); {saved}"
+            raise RecordingError(self._failed) from None
         self._size += len(data)
 
     def write(self, rows: NDArray[np.float64]) -> None:
