@@ -104,7 +104,7 @@ def port_error(port: str, exc: BaseException, *, opened: bool = False) -> PortEr
         return PortError(f"serial port {port} is busy: another program has it open", port=port)
     if code in _GONE:
         return PortError(f"serial port {port} is gone (adapter unplugged?): {why}", port=port)
-    return PortError(f"serial port {port}: {exc}", port=port)
+    return PortError(f"serial port {port}: {why if isinstance(exc, termios.error) else exc}", port=port)
 
 
 class SerialTransport:
@@ -120,7 +120,7 @@ class SerialTransport:
             self._serial = serial.Serial(
                 port, int(baudrate), timeout=0, write_timeout=None, exclusive=exclusive
             )
-        except (OSError, serial.SerialException, ValueError) as exc:
+        except (*PORT_ERRORS, ValueError) as exc:
             raise port_error(port, exc) from exc
         self._fd = self._serial.fileno()
         self._baud = int(baudrate)

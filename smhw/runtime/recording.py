@@ -4,8 +4,8 @@ Columns (names from :mod:`smhw.model.recording`, defined there once): ``t``, ``<
 ``<chain>.<joint>`` (the model's filtered output, rad), then ``<chain>.<joint>.measured`` (rad,
 from the servos' Present Position; empty when that joint was not read in that cycle, always empty
 for virtual joints), ``period`` (s, the cycle's actual period), then any extra columns a cycle hook
-adds. One row per cycle, written and flushed at once, so Ctrl-C, a fault or a kill loses at most
-the cycle in progress.
+adds. One row per cycle, handed to the OS at once (the file is unbuffered), so Ctrl-C, a fault or
+a kill loses at most the cycle in progress.
 """
 
 from __future__ import annotations

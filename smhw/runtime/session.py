@@ -142,9 +142,9 @@ class PlayResult:
     recording: Path | None
     rows: int
     slow_postponed: int = 0
+    """Cycles in which a due slow-register read waited because the cycle had no time left for it."""
     recording_error: str | None = None
     """Why the recording stopped being written (the show was then stopped by the stop policy)."""
-    """Cycles in which a due slow-register read waited because the cycle had no time left for it."""
 
     @property
     def clamps(self) -> int:
@@ -209,6 +209,8 @@ class Session:
         self._stop_request: StopReason | None = None
         self._interrupted = False
         self._hung_up = False
+        self._ports_failed: set[str] = set()
+        """Buses whose port failed (a pulled adapter): torque-off tries them last."""
         self._off_now = False
         self._disable: dict[str, list[int]] = {}
         self._links = open_links(puppet, buses)
@@ -453,8 +455,8 @@ class Session:
                     pacer.idle(self.slack())
         except BaseException as exc:
             self.reason = "error"
-            if isinstance(exc, SmhwError):  # a message for the user, not a bug: no traceback
-                log.error("%s; ending torque-safe", exc)
+            if isinstance(exc, SmhwError):  # a message the caller reports (smhw play: "error: ...")
+                log.debug("%s; ending torque-safe", exc, exc_info=True)
             else:
                 log.exception("runtime error; ending torque-safe")
             with contextlib.suppress(BaseException):
@@ -656,10 +658,13 @@ class Session:
     def _torque_off_all(self, links: Sequence[Link]) -> None:
         """Torque off on every bus (broadcast, then each servo acknowledged); keep trying the servos
         that do not answer for a short while (they may be rebooting), then report them."""
-        pending = {link.name: list(link.ids) for link in links}
+        # buses whose port already failed go last: a wedged one can take a second per write
+        order = sorted(links, key=lambda link: link.name in self._ports_failed)
+        pending = {link.name: list(link.ids) for link in order}
         by_name = {link.name: link for link in links}
         deadline = self.clock.now() + TORQUE_OFF_PATIENCE
         first = True
+        complained: set[str] = set()
         while True:
             for name in list(pending):
                 link = by_name[name]
@@ -670,10 +675,14 @@ class Session:
                         link.bus.torque_off(pending[name])
                     del pending[name]
                 except BusError as exc:
+                    if isinstance(exc, PortError):
+                        self._ports_failed.add(name)
                     failures = getattr(exc, "failures", None)
                     pending[name] = sorted(failures) if failures else pending[name]
                 except Exception as exc:  # one broken bus must not keep torque on elsewhere
-                    log.error("bus %r: torque off failed: %s", name, exc)
+                    if name not in complained:
+                        complained.add(name)
+                        log.error("bus %r: torque off failed: %s", name, exc)
             first = False
             if not pending or self.clock.now() >= deadline:
                 break
@@ -816,6 +825,7 @@ class Session:
         wd = self.watchdog
         assert wd is not None
         if isinstance(error, PortError):
+            self._ports_failed.add(link.name)
             for i in link.servos:
                 self._failed(i, wd.bus_error(i, f"the port failed during a {what}: {error}"))
             return

@@ -161,7 +161,8 @@ class Servers:
         ready, _, _ = select.select([proc.stdout], [], [], 30)
         if not ready:
             proc.kill()
-            raise AssertionError("smhw sim serve printed no pty path")
+            _, err = proc.communicate()  # reaped, its pipes closed
+            raise AssertionError(f"smhw sim serve printed no pty path: {err}")
         pty = proc.stdout.readline().strip()
         self.procs[pty] = proc
         return pty
