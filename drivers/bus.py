@@ -793,6 +793,10 @@ class ServoBus(ABC):
                     self.set_baudrate(home)
             return hits
 
+    def speaks(self, model: ServoModel) -> bool:
+        """Whether this bus (its driver and protocol version) can talk to servos of ``model``."""
+        return model.protocol in self._scan_protocols()
+
     def supported_bauds(self) -> list[int]:
         """Every baud rate a servo this bus can talk to may be set to, fastest first."""
         return supported_bauds(self.family, self._scan_protocols())

@@ -21,6 +21,7 @@ from smhw.drivers.url import parse_bus_url
 from smhw.errors import ConfigError
 from smhw.runtime.clock import SPIN_S, Clock, MonotonicClock, VirtualClock
 from smhw.runtime.config import Puppet, Servo
+from smhw.servos import PROTOCOL_FAMILY
 from smhw.sim import SimBus
 from smhw.sim.clock import VirtualClock as SimClock
 from smhw.sim.config import BusSpec as SimBusSpec
@@ -149,6 +150,8 @@ def open_links(puppet: Puppet, targets: Mapping[str, BusTarget]) -> list[Link]:
                 bus = _open_url(name, target, spec.baud, spec.retries, spec.latency_ms)
                 sim = getattr(bus, "sim", None)
             members = [i for i, s in enumerate(puppet.servos) if s.bus == name]
+            if sim is None:
+                _check_driver(name, bus, [puppet.servos[i] for i in members], target, owns)
             links.append(
                 Link(
                     name,
@@ -165,6 +168,28 @@ def open_links(puppet: Puppet, targets: Mapping[str, BusTarget]) -> list[Link]:
             link.close()
         raise
     return links
+
+
+def _check_driver(name: str, bus: ServoBus, servos: Sequence[Servo], target: object, owns: bool) -> None:
+    """The config's servo models must be ones the URL's driver can talk to: a Feetech arm behind a
+    ``dynamixel://`` URL would otherwise just "not answer", every servo of it."""
+    wrong = [s for s in servos if not bus.speaks(s.model)]
+    if not wrong:
+        return
+    protocol = wrong[0].model.protocol  # one per bus (checked when the config was loaded)
+    family = PROTOCOL_FAMILY[protocol]
+    by_model: dict[str, list[str]] = {}
+    for s in wrong:
+        by_model.setdefault(s.model.name, []).append(s.name)
+    who = ", ".join(f"{', '.join(names)} ({model})" for model, names in by_model.items())
+    hint = f"give a {family}:// URL" if family != bus.family else f"the URL must select protocol {protocol}"
+    if owns:
+        bus.close()
+    raise ConfigError(
+        f"bus {name!r}: {who} speak {family} protocol {protocol}, which {target} "
+        f"({bus.family}, protocol {bus.protocol}) cannot talk to; {hint}",
+        key="--bus",
+    )
 
 
 def _open_url(name: str, url: str, baud: int, retries: int, latency_ms: float | None) -> ServoBus:

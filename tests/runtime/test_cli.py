@@ -389,3 +389,25 @@ def test_under_nohup_a_hang_up_does_not_stop_the_show(tmp_path: Path) -> None:
     stdout, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 0, stderr
     assert "the show finished at t = 2.90 s of 2.90 s" in stdout
+
+
+def test_a_url_whose_driver_cannot_talk_to_the_servos_is_a_config_error(
+    tmp_path: Path, serve: Servers
+) -> None:
+    """The test arm's Dynamixels behind a ``feetech://`` URL (or Protocol 1.0): said before a
+    single servo is asked, instead of "does not answer" for every one of them."""
+    pty = serve("--servo", "1=sts3215", "--baud", "1000000")
+    who = "bus 'main': shoulder, elbow (xl430-w250), wrist, grip (xl330-m288) speak dynamixel protocol dxl2"
+    for url, says in (
+        (
+            f"feetech://{pty}",
+            f"which feetech://{pty} (feetech, protocol sts) cannot talk to; give a dynamixel://",
+        ),
+        (
+            f"dynamixel://{pty}?protocol=1",
+            "(dynamixel, protocol dxl1) cannot talk to; the URL must select protocol dxl2",
+        ),
+    ):
+        r = _play(str(REACH), "--config", str(ARM), "--bus", url, "--quiet", cwd=tmp_path)
+        said = " ".join(r.stderr.split())
+        assert r.returncode == 2 and who in said and says in said, r.stderr
