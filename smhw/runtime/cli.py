@@ -82,11 +82,21 @@ def bus_targets(puppet: Puppet, args: Sequence[str]) -> dict[str, BusTarget] | N
                     f"{text!r}: the puppet has no bus {head!r}; its buses are {', '.join(puppet.buses)}",
                     key="--bus",
                 )
+            if head in named:
+                raise ConfigError(
+                    f"bus {head!r} is given twice: {head}={named[head]} and {text}", key="--bus"
+                )
             named[head] = text[len(head) + 1 :]
         else:
             plain.append(text)
     free = [b for b in puppet.buses if b not in named]
     if len(plain) > len(free):
+        if not free:
+            raise ConfigError(
+                f"{', '.join(plain)}: every bus of the puppet ({', '.join(puppet.buses)}) already has a "
+                "URL; one URL per bus",
+                key="--bus",
+            )
         raise ConfigError(
             f"{len(plain)} bus URLs for {len(free)} bus(es) ({', '.join(free)}); name them with NAME=URL",
             key="--bus",

@@ -110,6 +110,10 @@ def test_bus_urls_are_given_in_order_or_by_name(tmp_path: Path) -> None:
         bus_targets(puppet, ["left=dynamixel:///dev/ttyUSB0"])
     with pytest.raises(ConfigError, match="3 bus URLs for 2 bus"):
         bus_targets(puppet, ["a://x", "b://y", "c://z"])
+    with pytest.raises(ConfigError, match="bus 'main' is given twice"):
+        bus_targets(puppet, ["main=dynamixel:///dev/ttyUSB0", "main=dynamixel:///dev/ttyUSB1"])
+    with pytest.raises(ConfigError, match=r"c://z: every bus of the puppet \(aux, main\) already has a URL"):
+        bus_targets(puppet, ["main=a://x", "aux=b://y", "c://z"])
 
 
 # ---- Ctrl-C over a pseudo-terminal: the hardware path, checked on the servos afterwards --------
