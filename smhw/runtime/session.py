@@ -442,6 +442,7 @@ class Session:
         """Ramp in, play ``targets`` for ``duration`` s (default: last target + 1 s), stop per policy."""
         if not self._started:
             raise RuntimeError("start() first")
+        check_duration(duration, self.clock)
         pacer = GcPacer(self.clock.realtime)
         try:
             self._prepare(targets, duration, record, hooks)
@@ -936,6 +937,23 @@ def warm_up(body: Body, targets: Sequence[Target]) -> None:
     scratch.record_row()
 
 
+def check_duration(duration: float | None, clock: Clock) -> None:
+    """A show length is at least 0 s, or infinite (until stopped) where waiting takes real time."""
+    if duration is None:
+        return
+    d = float(duration)
+    if math.isnan(d) or d < 0:
+        raise ConfigError(
+            f"the show length must be at least 0 s (inf: until stopped), not {duration}", key="--duration"
+        )
+    if math.isinf(d) and not clock.realtime:
+        raise ConfigError(
+            "an endless show on the virtual clock never ends (it runs as fast as it can): give a "
+            "length, or --realtime",
+            key="--duration",
+        )
+
+
 HANG_UP = getattr(signal, "SIGHUP", None)
 """The terminal went away (no such signal on Windows)."""
 
@@ -997,6 +1015,7 @@ def play(
         raise ConfigError(f"{record}: its directory does not exist", key="--record")
     session = Session(puppet, buses, rate=rate, checks=checks, clock=clock, pace=pace)
     try:
+        check_duration(duration, session.clock)  # before any torque
         with interrupt_handlers(session) if handle_signals else contextlib.nullcontext():
             session.start()
             session.run(targets, duration=duration, record=record, progress=progress, hooks=hooks)

@@ -11,6 +11,7 @@ import pytest
 
 from smhw.calibration.data import Calibration, save
 from smhw.drivers import open_bus
+from smhw.errors import ConfigError
 from smhw.model.generate import generate
 from smhw.model.targets import Target
 from smhw.runtime import CheckContext, Finding, Puppet, Session, StartupError, load_puppet, play
@@ -347,6 +348,23 @@ def test_bad_targets_fail_before_a_bus_is_touched(arm: Puppet) -> None:
     with pytest.raises(ModelError):
         play(arm, [Target("arm", 0.5, angles={"knee": 1.0})], sims, handle_signals=False)
     assert sims["main"].stats.packets == 0
+
+
+@pytest.mark.parametrize(
+    ("duration", "says"),
+    [(-1.0, "at least 0 s"), (math.nan, "at least 0 s"), (math.inf, "never ends")],
+)
+def test_a_bad_show_length_fails_before_any_torque(
+    arm: Puppet, reach: list[Target], duration: float, says: str
+) -> None:
+    """A negative or NaN length, or an endless show on the virtual clock (it would spin, writing
+    its recording, for ever): refused before torque is enabled."""
+    sims, goals = sims_for(arm)
+    with pytest.raises(ConfigError, match=says):
+        play(arm, reach, sims, duration=duration, handle_signals=False)
+    assert all(s.get("torque_enable") == 0 for s in sims["main"].servos)
+    assert not any(g.values for g in goals.values())
+    assert sims["main"].stats.packets == 0  # not even identified
 
 
 def test_an_error_in_the_loop_turns_torque_off_and_propagates(
