@@ -184,17 +184,26 @@ def test_closing_the_terminal_ramps_to_rest_and_turns_torque_off(tmp_path: Path,
     assert [torque for torque, _ in _servo_state(pty)] == [0, 0, 0, 0]
 
 
+def _signal_twice(
+    proc: subprocess.Popen[str], out: Path, rows: int, first: int, then: int
+) -> tuple[str, int]:
+    """``first`` once ``rows`` rows are recorded, ``then`` 10 rows later (in the ramp to rest);
+    the run must end interrupted (130). Returns its stdout and the rows at ``first``."""
+    wait_for_rows(out, rows, proc)
+    proc.send_signal(first)
+    n = out.read_text().count("\n")
+    wait_for_rows(out, n + 10, proc)  # into the ramp to rest
+    proc.send_signal(then)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    return stdout, n
+
+
 def test_a_second_ctrl_c_turns_torque_off_at_once(tmp_path: Path, serve: object) -> None:
     pty = serve(*SERVOS, "--baud", "1000000")  # type: ignore[operator]
     out = tmp_path / "show.csv"
     proc = _start_play(pty, out, tmp_path)
-    wait_for_rows(out, 180, proc)
-    proc.send_signal(signal.SIGINT)
-    n = out.read_text().count("\n")
-    wait_for_rows(out, n + 10, proc)  # into the ramp to rest
-    proc.send_signal(signal.SIGINT)
-    stdout, stderr = proc.communicate(timeout=60)
-    assert proc.returncode == 130, stderr
+    stdout, n = _signal_twice(proc, out, 180, signal.SIGINT, signal.SIGINT)
     assert "torque off at once" in stdout
     state = _servo_state(pty)
     assert [torque for torque, _ in state] == [0, 0, 0, 0]
@@ -375,13 +384,7 @@ def test_a_hang_up_then_a_sigterm_still_ramps_to_rest(tmp_path: Path) -> None:
     """Logging out can bring SIGHUP and then SIGTERM: that is one request to stop, not two."""
     out = tmp_path / "show.csv"
     proc = _play_realtime(out, tmp_path)
-    wait_for_rows(out, 120, proc)
-    proc.send_signal(signal.SIGHUP)
-    n = out.read_text().count("\n")
-    wait_for_rows(out, n + 10, proc)  # into the ramp to rest
-    proc.send_signal(signal.SIGTERM)
-    stdout, stderr = proc.communicate(timeout=60)
-    assert proc.returncode == 130, stderr
+    stdout, _ = _signal_twice(proc, out, 120, signal.SIGHUP, signal.SIGTERM)
     assert "ramped to rest, torque off" in stdout
 
 
