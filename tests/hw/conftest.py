@@ -25,9 +25,8 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
             item.add_marker(skip)
 
 
-@pytest.fixture
-def contract_bus() -> Iterator[Contract]:
-    """The bus on SMHW_HW_PORT and the IDs of the servos of known models on it; torque off after."""
+def _hw_buses() -> Iterator[tuple[str, ServoBus, list[int]]]:
+    """Each driver's URL on SMHW_HW_PORT, its open bus and the IDs of servos of known models."""
     port = os.environ["SMHW_HW_PORT"]
     baud = int(os.environ.get("SMHW_HW_BAUD", "1000000"))
     drivers = [os.environ["SMHW_HW_DRIVER"]] if "SMHW_HW_DRIVER" in os.environ else ["dynamixel", "feetech"]
@@ -37,9 +36,17 @@ def contract_bus() -> Iterator[Contract]:
             url += f"&protocol={os.environ.get('SMHW_HW_PROTOCOL', '2')}"
         bus = open_bus(url)
         found = [i for i, info in bus.broadcast_ping().items() if info.model is not None]
+        yield url, bus, sorted(found)
+    pytest.skip(f"no servo with a known model answers on {port} at {baud} bps ({', '.join(drivers)})")
+
+
+@pytest.fixture
+def contract_bus() -> Iterator[Contract]:
+    """The bus on SMHW_HW_PORT and the IDs of the servos of known models on it; torque off after."""
+    for _, bus, found in _hw_buses():
         if found:
             try:
-                yield bus, sorted(found)
+                yield bus, found
             finally:
                 try:
                     bus.torque_off()
@@ -47,4 +54,18 @@ def contract_bus() -> Iterator[Contract]:
                     bus.close()
             return
         bus.close()
-    pytest.skip(f"no servo with a known model answers on {port} at {baud} bps ({', '.join(drivers)})")
+
+
+@pytest.fixture
+def hw_url() -> Iterator[tuple[str, list[int]]]:
+    """The URL of SMHW_HW_PORT's servos and their IDs, with the port closed (for a test that
+    runs ``smhw play`` on it); torque off on them afterwards, whatever the test did."""
+    for url, bus, found in _hw_buses():
+        bus.close()
+        if found:
+            try:
+                yield url, found
+            finally:
+                with open_bus(url) as after:
+                    after.torque_off()
+            return

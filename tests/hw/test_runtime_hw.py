@@ -15,12 +15,19 @@ pseudo-terminal, so it is known to work before anyone plugs servos in.
 from __future__ import annotations
 
 import csv
+import fcntl
 import math
+import os
+import select
+import subprocess
+import sys
+import termios
+import time
 from pathlib import Path
 
 import pytest
 
-from smhw.drivers import ServoBus
+from smhw.drivers import ServoBus, open_bus
 from smhw.runtime import Puppet, load_puppet, play
 
 Contract = tuple[ServoBus, list[int]]
@@ -74,3 +81,51 @@ def test_a_still_show_holds_every_servo_and_ends_torque_off(
         assert len(measured) >= 0.9 * len(rows)  # a lost reply leaves a cell empty, not more
         worst = max(abs(m) for m in measured)
         assert worst <= DRIFT_TICKS * bus.model(i).position_scale + 1e-9, (i, math.degrees(worst))
+
+
+def test_closing_the_terminal_ends_a_still_show_torque_off(
+    hw_url: tuple[str, list[int]], tmp_path: Path
+) -> None:
+    """``smhw play`` in a terminal that is closed mid-show (a window shut, an SSH session
+    dropped): the hang-up must end the show by its policy, ramp to rest and torque off, not kill
+    the process with every servo still holding."""
+    url, ids = hw_url
+    with open_bus(url) as bus:
+        puppet = still_puppet(bus, ids, tmp_path)
+        before = bus.sync_read("present_position", ids)
+    show = tmp_path / "still-show.toml"
+    show.write_text(f'version = 1\n[[target]]\nchain = "still"\nt = 0.5\nangles = {{ j{ids[0]} = 0.0 }}\n')
+    record = tmp_path / "still.csv"
+    env = {**os.environ, "SMHW_CONFIG_DIR": str(tmp_path / "config")}  # no calibration file of the user's
+    master, slave = os.openpty()
+
+    def own_terminal() -> None:  # the child's controlling terminal: the pty's slave end
+        fcntl.ioctl(0, termios.TIOCSCTTY, 0)
+
+    smhw = str(Path(sys.executable).with_name("smhw"))
+    proc = subprocess.Popen(
+        [smhw, "play", str(show), "--config", str(puppet.path), "--bus", url, "--duration", "30",
+         "--record", str(record)],
+        stdin=slave, stdout=slave, stderr=slave, cwd=tmp_path, env=env,
+        start_new_session=True, preexec_fn=own_terminal,
+    )  # fmt: skip
+    os.close(slave)
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and proc.poll() is None:
+            if select.select([master], [], [], 0.05)[0]:
+                os.read(master, 65536)  # the progress bar; keeps the terminal from filling up
+            if record.exists() and record.read_text().count("\n") > 150:  # ramp in, then 1 s of show
+                break
+        assert proc.poll() is None, "smhw play ended before the terminal was closed"
+    finally:
+        os.close(master)  # the terminal goes away
+    assert proc.wait(timeout=60) == 130
+    with open_bus(url) as bus:
+        after = bus.sync_read("present_position", ids)
+        for i in ids:
+            assert bus.read(i, bus.model(i).roles["torque_enable"]) == 0, f"servo {i} still has torque on"
+            assert abs(after[i] - before[i]) <= DRIFT_TICKS, f"servo {i} moved {after[i] - before[i]} ticks"
+    with record.open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) > 150

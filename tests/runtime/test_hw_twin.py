@@ -40,3 +40,13 @@ def contract_bus(request: pytest.FixtureRequest, serve: Callable[..., str]) -> I
             bus.torque_off()
         finally:
             bus.close()
+
+
+@pytest.fixture(params=sorted(SERVED))
+def hw_url(request: pytest.FixtureRequest, serve: Callable[..., str]) -> Iterator[tuple[str, list[int]]]:
+    driver, servos = SERVED[request.param]
+    pty = serve(*(arg for s in servos for arg in ("--servo", s)), "--baud", "1000000")
+    url = f"{driver}://{pty}?baud=1000000"
+    with open_bus(url) as bus:
+        ids = sorted(i for i, info in bus.broadcast_ping().items() if info.model is not None)
+    yield url, ids
