@@ -442,9 +442,9 @@ class Session:
         """Ramp in, play ``targets`` for ``duration`` s (default: last target + 1 s), stop per policy."""
         if not self._started:
             raise RuntimeError("start() first")
-        check_duration(duration, self.clock)
         pacer = GcPacer(self.clock.realtime)
         try:
+            check_duration(duration, self.clock)  # torque is on: a refusal must end torque-safe too
             self._prepare(targets, duration, record, hooks)
             pacer.begin()
             while self.phase != "done":
@@ -937,8 +937,9 @@ def warm_up(body: Body, targets: Sequence[Target]) -> None:
     scratch.record_row()
 
 
-def check_duration(duration: float | None, clock: Clock) -> None:
-    """A show length is at least 0 s, or infinite (until stopped) where waiting takes real time."""
+def check_duration(duration: float | None, clock: Clock | None = None) -> None:
+    """A show length is at least 0 s, or infinite (until stopped) where waiting takes real time
+    (checked when ``clock`` is given)."""
     if duration is None:
         return
     d = float(duration)
@@ -946,7 +947,7 @@ def check_duration(duration: float | None, clock: Clock) -> None:
         raise ConfigError(
             f"the show length must be at least 0 s (inf: until stopped), not {duration}", key="--duration"
         )
-    if math.isinf(d) and not clock.realtime:
+    if math.isinf(d) and clock is not None and not clock.realtime:
         raise ConfigError(
             "an endless show on the virtual clock never ends (it runs as fast as it can): give a "
             "length, or --realtime",
@@ -1011,6 +1012,7 @@ def play(
     """
     wall0 = time.perf_counter()
     Controller(puppet.body).add(targets)  # bad targets fail before any bus is opened
+    check_duration(duration)  # a bad length too; an endless one needs the clock, below
     if record is not None and not Path(record).parent.is_dir():
         raise ConfigError(f"{record}: its directory does not exist", key="--record")
     session = Session(puppet, buses, rate=rate, checks=checks, clock=clock, pace=pace)

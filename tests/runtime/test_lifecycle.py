@@ -367,6 +367,23 @@ def test_a_bad_show_length_fails_before_any_torque(
     assert sims["main"].stats.packets == 0  # not even identified
 
 
+def test_a_bad_show_length_given_to_a_started_session_ends_torque_off(
+    arm: Puppet, reach: list[Target]
+) -> None:
+    """The Python API: ``start()`` has turned torque on, so ``run()`` refusing the length must
+    turn it off again."""
+    sims, _ = sims_for(arm)
+    session = Session(arm, sims)
+    try:
+        session.start()
+        assert all(s.get("torque_enable") == 1 for s in sims["main"].servos)
+        with pytest.raises(ConfigError, match="at least 0 s"):
+            session.run(reach, duration=-1.0)
+    finally:
+        session.close()
+    assert all(s.get("torque_enable") == 0 for s in sims["main"].servos)
+
+
 def test_an_error_in_the_loop_turns_torque_off_and_propagates(
     arm: Puppet, reach: list[Target], tmp_path: Path
 ) -> None:
