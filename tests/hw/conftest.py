@@ -65,7 +65,8 @@ def hw_url() -> Iterator[tuple[str, list[int]]]:
         if found:
             try:
                 yield url, found
-            finally:
+            finally:  # identified first, so each servo acknowledges (a bare broadcast would not)
                 with open_bus(url) as after:
-                    after.torque_off()
+                    after.broadcast_ping()
+                    after.torque_off(found)
             return

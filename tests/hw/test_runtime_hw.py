@@ -19,6 +19,7 @@ import fcntl
 import math
 import os
 import select
+import signal
 import subprocess
 import sys
 import termios
@@ -45,7 +46,8 @@ def still_puppet(bus: ServoBus, ids: list[int], folder: Path) -> Puppet:
     lines = ['version = 1\nname = "hw-still"\n\n[chains.still]\nroot = "body"\n']
     for i in ids:
         lines.append(f'[[chains.still.joints]]\nname = "j{i}"\naxis = [0, 0, 1]\nlimits_deg = [-180, 180]\n')
-    lines.append('[buses.main]\nreturn_delay = "keep"   # no EEPROM writes on the user\'s servos\n')
+    keep = 'return_delay = "keep"   # no EEPROM writes on the user\'s servos'
+    lines.append(f"[buses.main]\nbaud = {bus.baudrate}\n{keep}\n")
     lines.append("[runtime]\nrate = 100\nslow_every = 10\nramp_time = 0.5\n")
     for i in ids:
         model = bus.model(i).name
@@ -111,21 +113,40 @@ def test_closing_the_terminal_ends_a_still_show_torque_off(
     )  # fmt: skip
     os.close(slave)
     try:
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and proc.poll() is None:
-            if select.select([master], [], [], 0.05)[0]:
-                os.read(master, 65536)  # the progress bar; keeps the terminal from filling up
-            if record.exists() and record.read_text().count("\n") > 150:  # ramp in, then 1 s of show
-                break
-        assert proc.poll() is None, "smhw play ended before the terminal was closed"
+        try:
+            deadline = time.monotonic() + 60
+            while time.monotonic() < deadline and proc.poll() is None:
+                if select.select([master], [], [], 0.05)[0]:
+                    os.read(master, 65536)  # the progress bar; keeps the terminal from filling up
+                if record.exists() and record.read_text().count("\n") > 150:  # ramp in, 1 s of show
+                    break
+            assert proc.poll() is None, "smhw play ended before the terminal was closed"
+            closed_at = record.read_text().count("\n")
+        finally:
+            os.close(master)  # the terminal goes away
+        assert proc.wait(timeout=60) == 130
     finally:
-        os.close(master)  # the terminal goes away
-    assert proc.wait(timeout=60) == 130
+        _stop(proc)  # whatever failed above: no smhw play left holding the port, torque on
+    with record.open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    ramp = puppet.runtime.ramp_time * puppet.runtime.rate
+    assert len(rows) >= closed_at + 0.8 * ramp, "it did not ramp to rest after the hang-up"
     with open_bus(url) as bus:
         after = bus.sync_read("present_position", ids)
         for i in ids:
             assert bus.read(i, bus.model(i).roles["torque_enable"]) == 0, f"servo {i} still has torque on"
             assert abs(after[i] - before[i]) <= DRIFT_TICKS, f"servo {i} moved {after[i] - before[i]} ticks"
-    with record.open(newline="") as f:
-        rows = list(csv.DictReader(f))
-    assert len(rows) > 150
+
+
+def _stop(proc: subprocess.Popen[bytes]) -> None:
+    """Make sure ``smhw play`` is gone: Ctrl-C twice (torque off at once), then kill."""
+    if proc.poll() is not None:
+        return
+    for _ in range(2):
+        proc.send_signal(signal.SIGINT)
+        time.sleep(0.2)
+    try:
+        proc.wait(timeout=5)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()

@@ -49,4 +49,9 @@ def hw_url(request: pytest.FixtureRequest, serve: Callable[..., str]) -> Iterato
     url = f"{driver}://{pty}?baud=1000000"
     with open_bus(url) as bus:
         ids = sorted(i for i, info in bus.broadcast_ping().items() if info.model is not None)
-    yield url, ids
+    try:
+        yield url, ids
+    finally:  # as tests/hw/conftest.py's hw_url does
+        with open_bus(url) as after:
+            after.broadcast_ping()
+            after.torque_off(ids)
