@@ -795,13 +795,13 @@ class ServoBus(ABC):
 
     def speaks(self, model: ServoModel) -> bool:
         """Whether this bus (its driver and protocol version) can talk to servos of ``model``."""
-        return model.protocol in self._scan_protocols()
+        return model.protocol in self.protocols()
 
     def supported_bauds(self) -> list[int]:
         """Every baud rate a servo this bus can talk to may be set to, fastest first."""
-        return supported_bauds(self.family, self._scan_protocols())
+        return supported_bauds(self.family, self.protocols())
 
-    def _scan_protocols(self) -> tuple[str, ...]:
+    def protocols(self) -> tuple[str, ...]:
         """The servo protocols (smhw.servos model protocols) this bus can talk to."""
         return (self.protocol,)
 

@@ -84,7 +84,7 @@ def diagnose(
             for kind in kinds:
                 bus = bus_for(kind, transport)
                 here = [
-                    f for f in found if f.info.driver == kind.driver and f.info.protocol in _protocols(bus)
+                    f for f in found if f.info.driver == kind.driver and f.info.protocol in bus.protocols()
                 ]
                 findings += _duplicate_findings(bus, here)
                 findings += _garbled_findings(bus, [g for g in garbled if g.flavor == kind], here, ids)
@@ -93,10 +93,6 @@ def diagnose(
     except PortError as exc:
         findings.append(Finding("error", "port", str(exc)))
     return findings
-
-
-def _protocols(bus: ServoBus) -> tuple[str, ...]:
-    return ("sts", "scs") if bus.family == "feetech" else (bus.protocol,)
 
 
 def _baud_findings(found: list[Found], expected: int, kinds: Sequence[Flavor]) -> list[Finding]:

@@ -220,7 +220,7 @@ class FeetechBus(ServoBus):
     def _status_parser(self) -> Any:
         return feetech.StatusParser()
 
-    def _scan_protocols(self) -> tuple[str, ...]:
+    def protocols(self) -> tuple[str, ...]:
         return ("sts", "scs")
 
     def _protocol_of(self, model: ServoModel | None) -> str:

@@ -14,6 +14,7 @@ import queue
 import threading
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Generic, TypeVar
 
 from smhw.drivers import ServoBus, open_bus
@@ -21,12 +22,12 @@ from smhw.drivers.url import parse_bus_url
 from smhw.errors import ConfigError
 from smhw.runtime.clock import SPIN_S, Clock, MonotonicClock, VirtualClock
 from smhw.runtime.config import Puppet, Servo
-from smhw.servos import PROTOCOL_FAMILY
 from smhw.sim import SimBus
 from smhw.sim.clock import VirtualClock as SimClock
 from smhw.sim.config import BusSpec as SimBusSpec
 from smhw.sim.config import ServoSpec as SimServoSpec
 from smhw.sim.config import build_bus
+from smhw.tomlconf import load as load_toml
 
 T = TypeVar("T")
 
@@ -132,6 +133,18 @@ def open_links(puppet: Puppet, targets: Mapping[str, BusTarget]) -> list[Link]:
         raise ConfigError(
             f"unknown bus {unknown[0]!r}; the puppet's buses are {', '.join(puppet.buses)}", key="--bus"
         )
+    ports: dict[str, str] = {}
+    for name in puppet.buses:
+        target = targets[name]
+        if isinstance(target, str) and not target.startswith("sim:"):
+            port = parse_bus_url(target).port
+            if port in ports:
+                raise ConfigError(
+                    f"buses {ports[port]!r} and {name!r} are both on {port}: each bus is a port of its own "
+                    "(one adapter per chain of servos)",
+                    key="--bus",
+                )
+            ports[port] = name
     links: list[Link] = []
     try:
         for name, spec in puppet.buses.items():
@@ -151,7 +164,8 @@ def open_links(puppet: Puppet, targets: Mapping[str, BusTarget]) -> list[Link]:
                 sim = getattr(bus, "sim", None)
             members = [i for i, s in enumerate(puppet.servos) if s.bus == name]
             if sim is None:
-                _check_driver(name, bus, [puppet.servos[i] for i in members], target, owns)
+                config = puppet.path if isinstance(target, str) and target == spec.url else None
+                _check_driver(name, bus, [puppet.servos[i] for i in members], target, owns, config)
             links.append(
                 Link(
                     name,
@@ -170,26 +184,43 @@ def open_links(puppet: Puppet, targets: Mapping[str, BusTarget]) -> list[Link]:
     return links
 
 
-def _check_driver(name: str, bus: ServoBus, servos: Sequence[Servo], target: object, owns: bool) -> None:
+_SPEAKS = {
+    "dxl2": "Dynamixel protocol 2.0",
+    "dxl1": "Dynamixel protocol 1.0",
+    "sts": "Feetech",
+    "scs": "Feetech",
+}
+_URL_FOR = {
+    "dxl2": "a dynamixel:// URL (protocol 2 is its default: no ?protocol=1)",
+    "dxl1": "a dynamixel:// URL with ?protocol=1",
+    "sts": "a feetech:// URL",
+    "scs": "a feetech:// URL",
+}
+
+
+def _check_driver(
+    name: str, bus: ServoBus, servos: Sequence[Servo], target: object, owns: bool, config: Path | None
+) -> None:
     """The config's servo models must be ones the URL's driver can talk to: a Feetech arm behind a
-    ``dynamixel://`` URL would otherwise just "not answer", every servo of it."""
+    ``dynamixel://`` URL would otherwise just "not answer", every servo of it. ``config``: the
+    puppet file, when the URL came from its ``[buses.NAME] url``."""
     wrong = [s for s in servos if not bus.speaks(s.model)]
     if not wrong:
         return
-    protocol = wrong[0].model.protocol  # one per bus (checked when the config was loaded)
-    family = PROTOCOL_FAMILY[protocol]
+    protocol = wrong[0].model.protocol  # one family per bus (checked when the config was loaded)
     by_model: dict[str, list[str]] = {}
     for s in wrong:
         by_model.setdefault(s.model.name, []).append(s.name)
     who = ", ".join(f"{', '.join(names)} ({model})" for model, names in by_model.items())
-    hint = f"give a {family}:// URL" if family != bus.family else f"the URL must select protocol {protocol}"
     if owns:
         bus.close()
-    raise ConfigError(
-        f"bus {name!r}: {who} speak {family} protocol {protocol}, which {target} "
-        f"({bus.family}, protocol {bus.protocol}) cannot talk to; {hint}",
-        key="--bus",
+    message = (
+        f"bus {name!r}: {who} speak {_SPEAKS[protocol]}, which {target} ({_SPEAKS[bus.protocol]}) "
+        f"cannot talk to; give {_URL_FOR[protocol]}"
     )
+    if config is not None:
+        raise load_toml(config).error(("buses", name, "url"), message)
+    raise ConfigError(message, key="--bus")
 
 
 def _open_url(name: str, url: str, baud: int, retries: int, latency_ms: float | None) -> ServoBus:

@@ -110,6 +110,10 @@ def test_bus_urls_are_given_in_order_or_by_name(tmp_path: Path) -> None:
         bus_targets(puppet, ["left=dynamixel:///dev/ttyUSB0"])
     with pytest.raises(ConfigError, match="3 bus URLs for 2 bus"):
         bus_targets(puppet, ["a://x", "b://y", "c://z"])
+    from smhw.runtime.buses import open_links
+
+    with pytest.raises(ConfigError, match="buses 'aux' and 'main' are both on /dev/ttyUSB0"):
+        open_links(puppet, {"aux": "feetech:///dev/ttyUSB0", "main": "dynamixel:///dev/ttyUSB0"})
     with pytest.raises(ConfigError, match="bus 'main' is given twice"):
         bus_targets(puppet, ["main=dynamixel:///dev/ttyUSB0", "main=dynamixel:///dev/ttyUSB1"])
     with pytest.raises(ConfigError, match=r"c://z: every bus of the puppet \(aux, main\) already has a URL"):
@@ -402,19 +406,23 @@ def test_a_url_whose_driver_cannot_talk_to_the_servos_is_a_config_error(
     tmp_path: Path, serve: Servers
 ) -> None:
     """The test arm's Dynamixels behind a ``feetech://`` URL (or Protocol 1.0): said before a
-    single servo is asked, instead of "does not answer" for every one of them."""
+    single servo is asked, instead of "does not answer" for every one of them; with the URL from
+    the config file, the file, line and key are named."""
     pty = serve("--servo", "1=sts3215", "--baud", "1000000")
-    who = "bus 'main': shoulder, elbow (xl430-w250), wrist, grip (xl330-m288) speak dynamixel protocol dxl2"
+    who = "bus 'main': shoulder, elbow (xl430-w250), wrist, grip (xl330-m288) speak Dynamixel protocol 2.0"
     for url, says in (
-        (
-            f"feetech://{pty}",
-            f"which feetech://{pty} (feetech, protocol sts) cannot talk to; give a dynamixel://",
-        ),
+        (f"feetech://{pty}", f"which feetech://{pty} (Feetech) cannot talk to; give a dynamixel:// URL"),
         (
             f"dynamixel://{pty}?protocol=1",
-            "(dynamixel, protocol dxl1) cannot talk to; the URL must select protocol dxl2",
+            "(Dynamixel protocol 1.0) cannot talk to; give a dynamixel:// URL (protocol 2 is its default",
         ),
     ):
         r = _play(str(REACH), "--config", str(ARM), "--bus", url, "--quiet", cwd=tmp_path)
         said = " ".join(r.stderr.split())
-        assert r.returncode == 2 and who in said and says in said, r.stderr
+        assert r.returncode == 2 and who in said and says in said and "--bus" in said, r.stderr
+    config = tmp_path / "arm.toml"
+    config.write_text(ARM.read_text().replace("[buses.main]\n", f'[buses.main]\nurl = "feetech://{pty}"\n'))
+    line = config.read_text().splitlines().index(f'url = "feetech://{pty}"') + 1
+    r = _play(str(REACH), "--config", str(config), "--quiet", cwd=tmp_path)
+    said = " ".join(r.stderr.split())
+    assert r.returncode == 2 and f"arm.toml:{line}: buses.main.url: {who}" in said, r.stderr
