@@ -22,12 +22,15 @@ def test_after_a_failed_write_every_write_fails_the_same_way(tmp_path: Path) -> 
     path = tmp_path / "r.csv"
     rec = CsvRecorder(path, ["t", "x"])
     rec.write(np.array([[0.0, 1.0], [0.01, 2.0]]))
-    os.close(rec._file.fileno())  # the file can no longer be written (as a pulled drive)
-    with pytest.raises(RecordingError, match="2 rows were written before it") as first:
+    full = os.open("/dev/full", os.O_WRONLY)  # from now on the recorder writes to a full device
+    os.dup2(full, rec._file.fileno())  # that cannot be cut back either (as a drive that is gone)
+    os.close(full)
+    says = r"No space left on device.*2 rows were written before it"
+    with pytest.raises(RecordingError, match=says) as first:
         rec.write(np.array([[0.02, 3.0]]))
     with pytest.raises(RecordingError) as again:
         rec.write(np.array([[0.03, 4.0]]))
     assert str(again.value) == str(first.value)
     rec.close()
     assert rec.rows == 2
-    assert path.read_text() == "t,x\n0,1\n0.01,2\n"
+    assert path.read_text() == "t,x\n0,1\n0.01,2\n"  # what was written before stays
