@@ -72,6 +72,8 @@ Phase = Literal["ramp-in", "show", "ramp-out", "done"]
 StopReason = Literal["finished", "interrupted", "fault", "recording", "error"]
 
 PRESENT_READ_TRIES = 3
+START_RETRIES = 4
+"""Extra tries of each start-up transaction (the show's own ``retries`` are bounded by its cycle)."""
 TORQUE_OFF_PATIENCE = 0.5
 """s: how long the final torque-off keeps retrying servos that did not acknowledge (a brown-out)."""
 
@@ -319,19 +321,27 @@ class Session:
     def start(self) -> None:
         """Steps 1-2 of the lifecycle: identity, checks, present pose, torque on (or StartupError)."""
         puppet = self.puppet
+        for link in self._links:  # no deadline yet: a reply lost on a noisy bus is asked again
+            link.bus.retries = max(link.retries, START_RETRIES)
         check_identity(puppet, self._links)
-        settings = apply_return_delay(puppet, self._links)
-        ctx = CheckContext(puppet, self._links)
-        budget = check_wire_budget(puppet, self._links, self.dt)
-        self.findings = settings + budget + run_checks(ctx, self.checks)
+        try:
+            settings = apply_return_delay(puppet, self._links)
+            ctx = CheckContext(puppet, self._links)
+            budget = check_wire_budget(puppet, self._links, self.dt)
+            self.findings = settings + budget + run_checks(ctx, self.checks)
+            thresholds = []
+            for i, s in enumerate(puppet.servos):
+                lo, hi = eeprom_position_limits(ctx, s)
+                if lo is not None and hi is not None:
+                    self.jmap.narrow(i, lo, hi)
+                thresholds.append(self._thresholds(ctx, i))
+        except BusError as exc:
+            raise StartupError(
+                f"{puppet.name}: a start-up read failed; no torque was enabled:",
+                [Finding("error", None, str(exc))],
+            ) from None
         for f in self.findings:
             log.warning("start-up check: %s", f)
-        thresholds = []
-        for i, s in enumerate(puppet.servos):
-            lo, hi = eeprom_position_limits(ctx, s)
-            if lo is not None and hi is not None:
-                self.jmap.narrow(i, lo, hi)
-            thresholds.append(self._thresholds(ctx, i))
         self.watchdog = Watchdog(puppet.servos, self.spec.watchdog, thresholds)
         present = self._read_present()
         outside = ~self.jmap.in_range(present, self.spec.start_tolerance)

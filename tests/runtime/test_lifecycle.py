@@ -417,3 +417,24 @@ def test_ctrl_c_during_start_up_enables_nothing(arm: Puppet, reach: list[Target]
         session.close()
     assert _torque(sims, arm) == [0, 0, 0, 0]
     assert all(not rec.values for rec in goals.values())
+
+
+def test_start_up_reads_are_asked_again_on_a_noisy_bus(
+    arm: Puppet, reach: list[Target], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Start-up has no cycle deadline: three replies in a row lost from one servo (a loose
+    connector) cost a few retries, not the start. The show's own ``retries`` (1) would give up."""
+    import smhw.runtime.session as session_module
+
+    sims, _ = sims_for(arm)
+    original = session_module.apply_return_delay
+
+    def noisy(*args: object, **kwargs: object) -> object:
+        for _ in range(3):  # the next three replies of servo 2: its Return Delay Time read and retries
+            sims["main"].faults.once("drop", 2)
+        return original(*args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(session_module, "apply_return_delay", noisy)
+    result = play(arm, reach, sims, handle_signals=False)
+    assert result.reason == "finished" and result.faults == ()
+    assert sims["main"].faults._once == []  # all three drops were spent on start-up replies
