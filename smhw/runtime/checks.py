@@ -14,9 +14,9 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, TypeVar
 
-from smhw.drivers import BusError, CorruptReplyError, UnsupportedError
+from smhw.drivers import BusError, CorruptReplyError, NoReplyError, UnsupportedError
 from smhw.errors import SmhwError
 from smhw.runtime.buses import Link, wire_time
 from smhw.runtime.config import Puppet, Servo
@@ -44,12 +44,25 @@ class StartupError(SmhwError):
         super().__init__("\n".join(lines))
 
 
-class CheckContext:
-    """What a check sees: the puppet, its buses, and register reads that remember their values."""
+T = TypeVar("T")
 
-    def __init__(self, puppet: Puppet, links: Sequence[Link]) -> None:
+PATIENCE = (0.05, 0.2)
+"""s: the pauses before a start-up transaction is asked again, after its own tries all failed (a
+servo busy or a bus disturbed for tens of milliseconds; start-up has no cycle deadline)."""
+
+
+class CheckContext:
+    """What a check sees: the puppet, its buses, and register reads that remember their values.
+
+    ``pause(seconds)`` waits on the session's clock; with it, a read or write whose tries all fail
+    is asked again after each of the :data:`PATIENCE` pauses."""
+
+    def __init__(
+        self, puppet: Puppet, links: Sequence[Link], pause: Callable[[float], None] | None = None
+    ) -> None:
         self.puppet = puppet
         self.links = list(links)
+        self._pause = pause
         self._link_of: dict[str, Link] = {}
         for link in self.links:
             for i in link.servos:
@@ -63,8 +76,26 @@ class CheckContext:
         """One register of one servo (raw signed value), read once per start."""
         key = (servo.name, register)
         if key not in self._cache:
-            self._cache[key] = self.link(servo).bus.read(servo.id, register)
+            bus = self.link(servo).bus
+            self._cache[key] = self._patiently(lambda: bus.read(servo.id, register))
         return self._cache[key]
+
+    def write(self, servo: Servo, register: str, value: int) -> None:
+        """Write one register of one servo (acknowledged), patiently like :meth:`read`."""
+        bus = self.link(servo).bus
+        self._patiently(lambda: bus.write(servo.id, register, value))
+        self._cache[(servo.name, register)] = value
+
+    def _patiently(self, transaction: Callable[[], T]) -> T:
+        for pause in (*PATIENCE, None) if self._pause is not None else (None,):
+            try:
+                return transaction()
+            except (NoReplyError, CorruptReplyError):
+                if pause is None:
+                    raise
+                assert self._pause is not None
+                self._pause(pause)
+        raise AssertionError("unreachable")
 
     def read_role(self, servo: Servo, role: str) -> int | None:
         """The register playing ``role`` (smhw.servos ROLES), or None if the model has none."""

@@ -35,7 +35,7 @@ from typing import Literal, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from smhw.drivers import BusError, GroupRead, PortError
+from smhw.drivers import BusError, CorruptReplyError, GroupRead, NoReplyError, PortError, TorqueError
 from smhw.errors import ConfigError, SmhwError
 from smhw.model.chains import Body
 from smhw.model.controller import Controller
@@ -44,6 +44,7 @@ from smhw.model.recording import RecordingError
 from smhw.model.targets import Target
 from smhw.runtime.buses import BusTarget, Link, LockStep, Outcome, clock_for, open_links
 from smhw.runtime.checks import (
+    PATIENCE,
     STARTUP_CHECKS,
     Check,
     CheckContext,
@@ -325,8 +326,8 @@ class Session:
             link.bus.retries = max(link.retries, START_RETRIES)
         check_identity(puppet, self._links)
         try:
-            settings = apply_return_delay(puppet, self._links)
-            ctx = CheckContext(puppet, self._links)
+            ctx = CheckContext(puppet, self._links, pause=self._pause)
+            settings = apply_return_delay(ctx)
             budget = check_wire_budget(puppet, self._links, self.dt)
             self.findings = settings + budget + run_checks(ctx, self.checks)
             thresholds = []
@@ -375,7 +376,7 @@ class Session:
             link.bus.sync_write(goal_name, {link.ids[j]: int(first[i]) for j, i in enumerate(link.servos)})
         try:
             for link in self._links:
-                link.bus.torque_on(list(link.ids))
+                self._torque_on(link)
         except BusError as exc:
             self._torque_off_all(self._links)
             raise StartupError(
@@ -385,6 +386,26 @@ class Session:
         for link in self._links:
             link.bus.retries = link.retries
         self._started = True
+
+    def _pause(self, seconds: float) -> None:
+        self.clock.sleep_until(self.clock.now() + seconds)
+
+    def _torque_on(self, link: Link) -> None:
+        """Torque on, acknowledged by every servo of ``link``; the ones that did not answer are
+        asked again after each start-up pause (:data:`smhw.runtime.checks.PATIENCE`)."""
+        pending = list(link.ids)
+        for pause in (*PATIENCE, None):
+            try:
+                link.bus.torque_on(pending)
+                return
+            except TorqueError as exc:
+                lost = sorted(
+                    i for i, e in exc.failures.items() if isinstance(e, NoReplyError | CorruptReplyError)
+                )
+                if pause is None or len(lost) < len(exc.failures):  # a refusal: asking again cannot help
+                    raise
+                pending = lost
+                self._pause(pause)
 
     def _thresholds(self, ctx: CheckContext, i: int) -> Thresholds:
         s = self.puppet.servos[i]

@@ -12,19 +12,17 @@ EEPROM cannot be written without letting go of the pose, so it gets a warning in
 from __future__ import annotations
 
 import logging
-from collections.abc import Sequence
 
-from smhw.runtime.buses import Link
-from smhw.runtime.checks import Finding
-from smhw.runtime.config import Puppet
+from smhw.runtime.checks import CheckContext, Finding
 
 log = logging.getLogger(__name__)
 
 
-def apply_return_delay(puppet: Puppet, links: Sequence[Link]) -> list[Finding]:
+def apply_return_delay(ctx: CheckContext) -> list[Finding]:
     """Write each bus's ``return_delay`` to its servos where it differs; returns warnings."""
+    puppet = ctx.puppet
     findings: list[Finding] = []
-    for link in links:
+    for link in ctx.links:
         wanted = puppet.buses[link.name].return_delay
         if wanted == "keep":
             continue
@@ -35,10 +33,10 @@ def apply_return_delay(puppet: Puppet, links: Sequence[Link]) -> list[Finding]:
             if reg is None or reg.scale is None:
                 continue
             raw = round(wanted / reg.scale)
-            current = link.bus.read(s.id, reg.name)
+            current = ctx.read(s, reg.name)
             if current == raw:
                 continue
-            if torque is not None and link.bus.read(s.id, torque.name):
+            if torque is not None and ctx.read(s, torque.name):
                 findings.append(
                     Finding(
                         "warning",
@@ -49,7 +47,7 @@ def apply_return_delay(puppet: Puppet, links: Sequence[Link]) -> list[Finding]:
                     )
                 )
                 continue
-            link.bus.write(s.id, reg.name, raw)
+            ctx.write(s, reg.name, raw)
             log.info(
                 "%s: Return Delay Time %.0f -> %.0f µs",
                 s.label,

@@ -438,3 +438,22 @@ def test_start_up_reads_are_asked_again_on_a_noisy_bus(
     result = play(arm, reach, sims, handle_signals=False)
     assert result.reason == "finished" and result.faults == ()
     assert sims["main"].faults._once == []  # all three drops were spent on start-up replies
+
+
+def test_a_servo_silent_for_tens_of_milliseconds_at_start_up_is_waited_for(
+    arm: Puppet, reach: list[Target], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """One reply 40 ms late holds the wire, so every quick retry behind it times out too; start-up
+    pauses (on the session's clock) and asks again, and the show starts."""
+    import smhw.runtime.session as session_module
+
+    sims, _ = sims_for(arm)
+    original = session_module.apply_return_delay
+
+    def busy(*args: object, **kwargs: object) -> object:
+        sims["main"].faults.once("late", 2, delay=0.04)
+        return original(*args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(session_module, "apply_return_delay", busy)
+    result = play(arm, reach, sims, handle_signals=False)
+    assert result.reason == "finished" and result.faults == ()
