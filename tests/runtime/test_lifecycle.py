@@ -457,3 +457,24 @@ def test_a_servo_silent_for_tens_of_milliseconds_at_start_up_is_waited_for(
     monkeypatch.setattr(session_module, "apply_return_delay", busy)
     result = play(arm, reach, sims, handle_signals=False)
     assert result.reason == "finished" and result.faults == ()
+
+
+def test_torque_on_that_goes_unacknowledged_is_asked_again(
+    arm: Puppet, reach: list[Target], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Every try of servo 1's torque-on loses its acknowledgement: after the start-up pause the
+    servo is asked again (not the whole start refused)."""
+    from smhw.runtime.jointmap import GoalLimiter
+
+    sims, _ = sims_for(arm)
+    original = GoalLimiter.reset
+
+    def lossy(self: GoalLimiter, *args: object, **kwargs: object) -> object:
+        for _ in range(5):  # the last step before torque on: the next five replies of servo 1
+            sims["main"].faults.once("drop", 1)
+        return original(self, *args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(GoalLimiter, "reset", lossy)
+    result = play(arm, reach, sims, handle_signals=False)
+    assert result.reason == "finished" and result.faults == ()
+    assert sims["main"].faults._once == []
