@@ -86,28 +86,36 @@ class CheckContext:
         self._patiently(lambda: bus.write(servo.id, register, value))
         self._cache[(servo.name, register)] = value
 
-    def _patiently(self, transaction: Callable[[], T]) -> T:
-        for pause in (*PATIENCE, None) if self._pause is not None else (None,):
-            try:
-                return transaction()
-            except (NoReplyError, CorruptReplyError):
-                if pause is None:
-                    raise
-                assert self._pause is not None
-                self._pause(pause)
-        raise AssertionError("unreachable")
-
     def read_role(self, servo: Servo, role: str) -> int | None:
         """The register playing ``role`` (smhw.servos ROLES), or None if the model has none."""
         reg = servo.model.role(role)
         return None if reg is None else self.read(servo, reg.name)
 
+    def _patiently(self, transaction: Callable[[], T]) -> T:
+        return patiently(transaction, self._pause)
+
+
+def patiently(transaction: Callable[[], T], pause: Callable[[float], None] | None) -> T:
+    """``transaction()``; while it fails for want of a good reply, asked again after each of the
+    :data:`PATIENCE` pauses (``pause(seconds)``; None: no second round)."""
+    for wait in (*PATIENCE, None) if pause is not None else (None,):
+        try:
+            return transaction()
+        except (NoReplyError, CorruptReplyError):
+            if wait is None or pause is None:
+                raise
+            pause(wait)
+    raise AssertionError("unreachable")
+
 
 Check = Callable[[CheckContext], Iterable[Finding]]
 
 
-def check_identity(puppet: Puppet, links: Sequence[Link]) -> None:
-    """Every mapped servo answers a ping with the configured model; else a StartupError listing all."""
+def check_identity(
+    puppet: Puppet, links: Sequence[Link], pause: Callable[[float], None] | None = None
+) -> None:
+    """Every mapped servo answers a ping with the configured model; else a StartupError listing all.
+    A servo the broadcast ping missed is pinged on its own, patiently when ``pause`` is given."""
     findings: list[Finding] = []
     for link in links:
         servos = [puppet.servos[i] for i in link.servos]
@@ -119,7 +127,7 @@ def check_identity(puppet: Puppet, links: Sequence[Link]) -> None:
             info = found.get(s.id)
             if info is None:
                 try:
-                    info = link.bus.ping(s.id)
+                    info = patiently(lambda: link.bus.ping(s.id), pause)  # noqa: B023 - called at once
                 except CorruptReplyError:
                     findings.append(
                         Finding(

@@ -324,7 +324,7 @@ class Session:
         puppet = self.puppet
         for link in self._links:  # no deadline yet: a reply lost on a noisy bus is asked again
             link.bus.retries = max(link.retries, START_RETRIES)
-        check_identity(puppet, self._links)
+        check_identity(puppet, self._links, pause=self._pause)
         try:
             ctx = CheckContext(puppet, self._links, pause=self._pause)
             settings = apply_return_delay(ctx)

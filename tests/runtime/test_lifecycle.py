@@ -478,3 +478,22 @@ def test_torque_on_that_goes_unacknowledged_is_asked_again(
     result = play(arm, reach, sims, handle_signals=False)
     assert result.reason == "finished" and result.faults == ()
     assert sims["main"].faults._once == []
+
+
+def test_a_servo_late_to_the_identity_ping_is_pinged_again_after_a_pause(
+    arm: Puppet, reach: list[Target], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Servo 2 answers the broadcast ping 100 ms late: it is missed there, its own pings queue
+    behind that late reply, and after the start-up pauses it answers."""
+    import smhw.runtime.session as session_module
+
+    sims, _ = sims_for(arm)
+    original = session_module.check_identity
+
+    def late(*args: object, **kwargs: object) -> None:
+        sims["main"].faults.once("late", 2, delay=0.1)
+        original(*args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(session_module, "check_identity", late)
+    result = play(arm, reach, sims, handle_signals=False)
+    assert result.reason == "finished" and result.faults == ()
