@@ -383,6 +383,10 @@ class Session:
                 f"{puppet.name}: torque on failed; torque was turned off again:",
                 [Finding("error", None, str(exc))],
             ) from None
+        except BaseException:  # Ctrl-C with no handlers (the Python API), or a bug: none left on
+            with contextlib.suppress(Exception):
+                self._torque_off_all(self._links)
+            raise
         for link in self._links:
             link.bus.retries = link.retries
         self._started = True

@@ -497,3 +497,26 @@ def test_a_servo_late_to_the_identity_ping_is_pinged_again_after_a_pause(
     monkeypatch.setattr(session_module, "check_identity", late)
     result = play(arm, reach, sims, handle_signals=False)
     assert result.reason == "finished" and result.faults == ()
+
+
+def test_ctrl_c_while_torque_goes_on_leaves_none_on(arm: Puppet, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The Python API without signal handlers: a KeyboardInterrupt between two servos' torque-on
+    (here raised by the second call) must not leave the first one holding."""
+    sims, _ = sims_for(arm)
+    session = Session(arm, sims)
+    (link,) = session.links
+    original = link.bus.torque_on
+    calls: list[object] = []
+
+    def interrupted(servos: object = None) -> None:
+        calls.append(servos)
+        original([link.ids[0]])  # the first servo is on when Ctrl-C lands
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(link.bus, "torque_on", interrupted)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            session.start()
+    finally:
+        session.close()
+    assert calls and all(s.get("torque_enable") == 0 for s in sims["main"].servos)
