@@ -88,6 +88,18 @@ def spy_goals(sims: dict[str, SimBus]) -> dict[tuple[str, int], Goals]:
     return out
 
 
+def two_bus_arm(folder: Path) -> Path:
+    """The test arm split over two buses: shoulder and elbow on ``main``, wrist and grip on ``b``
+    (``b`` first in the file, so first in config order)."""
+    text = ARM.read_text().replace("[buses.main]", "[buses.b]\nbaud = 1_000_000\n\n[buses.main]")
+    text = text.replace('bus = "main"\nid = 3', 'bus = "b"\nid = 3').replace(
+        'bus = "main"\nid = 4', 'bus = "b"\nid = 4'
+    )
+    path = folder / "two.toml"
+    path.write_text(text)
+    return path
+
+
 def sims_for(puppet: Puppet, **kwargs: object) -> tuple[dict[str, SimBus], dict[tuple[str, int], Goals]]:
     sims = simulated_buses(puppet, **kwargs)  # type: ignore[arg-type]
     return sims, spy_goals(sims)

@@ -19,7 +19,7 @@ from smhw.errors import ConfigError
 from smhw.runtime import load_puppet
 from smhw.runtime.cli import bus_targets
 
-from .conftest import ARM, REACH, SMHW, Servers, read_csv, wait_for_rows
+from .conftest import ARM, REACH, SMHW, Servers, read_csv, two_bus_arm, wait_for_rows
 
 SERVOS = (
     "--servo",
@@ -232,12 +232,7 @@ def test_ctrl_c_on_the_simulator_in_real_time(tmp_path: Path) -> None:
 
 
 def test_two_buses_over_two_ptys_run_in_their_own_threads(tmp_path: Path, serve: object) -> None:
-    text = ARM.read_text().replace("[buses.main]", "[buses.b]\nbaud = 1_000_000\n\n[buses.main]")
-    text = text.replace('bus = "main"\nid = 3', 'bus = "b"\nid = 3').replace(
-        'bus = "main"\nid = 4', 'bus = "b"\nid = 4'
-    )
-    config = tmp_path / "two.toml"
-    config.write_text(text)
+    config = two_bus_arm(tmp_path)
     main = serve("--servo", "1=xl430-w250", "--servo", "2=xl430-w250", "--baud", "1000000")  # type: ignore[operator]
     b = serve("--servo", "3=xl330-m288", "--servo", "4=xl330-m288", "--baud", "1000000")  # type: ignore[operator]
     out = tmp_path / "show.csv"

@@ -12,10 +12,20 @@ import pytest
 
 from smhw.drivers import open_bus
 from smhw.model.targets import Target
-from smhw.runtime import CycleInfo, PlayResult, Puppet, load_puppet, play
+from smhw.runtime import CycleInfo, PlayResult, Puppet, Session, load_puppet, play
 from smhw.sim import SimBus
 
-from .conftest import ARM, Goals, Servers, assert_goals_safe, column, read_csv, run_show, sims_for
+from .conftest import (
+    ARM,
+    Goals,
+    Servers,
+    assert_goals_safe,
+    column,
+    read_csv,
+    run_show,
+    sims_for,
+    two_bus_arm,
+)
 
 
 class At:
@@ -264,12 +274,7 @@ def test_an_adapter_pulled_mid_show_ends_the_rest_of_the_puppet_torque_safe(
     adapter pulled out, every call on its port now fails, flushing input included. Nothing
     escapes, its servos are reported (they can hear nothing), and the other bus ramps to rest and
     turns torque off."""
-    text = ARM.read_text().replace("[buses.main]", "[buses.b]\nbaud = 1_000_000\n\n[buses.main]")
-    text = text.replace('bus = "main"\nid = 3', 'bus = "b"\nid = 3').replace(
-        'bus = "main"\nid = 4', 'bus = "b"\nid = 4'
-    )
-    config = tmp_path / "two.toml"
-    config.write_text(text)
+    config = two_bus_arm(tmp_path)
     puppet = load_puppet(config)
     main = serve("--servo", "1=xl430-w250", "--servo", "2=xl430-w250", "--baud", "1000000")
     b = serve("--servo", "3=xl330-m288", "--servo", "4=xl330-m288", "--baud", "1000000")
@@ -291,3 +296,28 @@ def test_an_adapter_pulled_mid_show_ends_the_rest_of_the_puppet_torque_safe(
     _intact(out, result)
     with open_bus(f"dynamixel://{main}?baud=1000000") as bus:
         assert [bus.read(i, "torque_enable") for i in (1, 2)] == [0, 0]
+
+
+def test_torque_off_tries_buses_whose_port_failed_last(tmp_path: Path, reach: list[Target]) -> None:
+    """A port that failed may be wedged (each write then takes its wire time + 1 s before it gives
+    up): the healthy buses' servos are turned off first."""
+    config = two_bus_arm(tmp_path)
+    puppet = load_puppet(config)
+    sims, _ = sims_for(puppet)
+    session = Session(puppet, sims)
+    order: list[str] = []
+    for link in session.links:
+        inner = link.bus.torque_off
+
+        def spy(servos: object = None, *, _name: str = link.name, _inner: object = inner) -> None:
+            order.append(_name)
+            _inner(servos)  # type: ignore[operator]
+
+        link.bus.torque_off = spy  # type: ignore[method-assign]
+    try:
+        assert [link.name for link in session.links] == ["b", "main"]  # config order: b first
+        session._ports_failed.add("b")
+        session._torque_off_all(session.links)
+    finally:
+        session.close()
+    assert order == ["main", "b"]

@@ -18,7 +18,7 @@ from smhw.runtime.loop import Ticker
 from smhw.runtime.session import Session
 from smhw.sim.clock import VirtualClock as SimClock
 
-from .conftest import ARM, assert_goals_safe, run_show, sims_for
+from .conftest import ARM, assert_goals_safe, run_show, sims_for, two_bus_arm
 
 
 def test_deadlines_are_absolute_and_overruns_skip_ahead() -> None:
@@ -133,12 +133,7 @@ def test_lock_step_threads_run_the_buses_at_the_same_time() -> None:
 
 
 def _two_bus(tmp_path: Path) -> Puppet:
-    text = ARM.read_text().replace("[buses.main]", "[buses.b]\nbaud = 1_000_000\n\n[buses.main]")
-    text = text.replace('bus = "main"\nid = 3', 'bus = "b"\nid = 3').replace(
-        'bus = "main"\nid = 4', 'bus = "b"\nid = 4'
-    )
-    p = tmp_path / "two.toml"
-    p.write_text(text)
+    p = two_bus_arm(tmp_path)
     return load_puppet(p)
 
 
