@@ -95,10 +95,6 @@ class CsvRecorder:
         self._put(out.getvalue())
         self.rows += rows.shape[0]
 
-    @property
-    def closed(self) -> bool:
-        return self._file.closed
-
     def close(self) -> None:
         self._file.close()
 

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Generic, TypeVar
 
+from smhw import protocol
 from smhw.drivers import ServoBus, open_bus
 from smhw.drivers.url import parse_bus_url
 from smhw.errors import ConfigError
@@ -57,16 +58,12 @@ class Link:
             self.bus.close()
 
 
-BITS_PER_BYTE = 10
-"""A byte on a servo bus: start bit, 8 data bits, stop bit (8N1)."""
-
-
 def wire_time(puppet: Puppet, link: Link, nbytes: int, replies: int = 0) -> float:
     """Seconds that ``nbytes`` take on the bus at its baud rate, plus the Return Delay Time of each
     of ``replies`` servos (the configured one; with ``"keep"`` the servos' own, unknown here: 0)."""
     spec = puppet.buses[link.name]
     delay = spec.return_delay if isinstance(spec.return_delay, float) else 0.0
-    return nbytes * BITS_PER_BYTE / spec.baud + replies * delay
+    return protocol.wire_time(nbytes, spec.baud) + replies * delay
 
 
 def simulated_buses(

@@ -77,22 +77,19 @@ class CheckContext:
         key = (servo.name, register)
         if key not in self._cache:
             bus = self.link(servo).bus
-            self._cache[key] = self._patiently(lambda: bus.read(servo.id, register))
+            self._cache[key] = patiently(lambda: bus.read(servo.id, register), self._pause)
         return self._cache[key]
 
     def write(self, servo: Servo, register: str, value: int) -> None:
         """Write one register of one servo (acknowledged), patiently like :meth:`read`."""
         bus = self.link(servo).bus
-        self._patiently(lambda: bus.write(servo.id, register, value))
+        patiently(lambda: bus.write(servo.id, register, value), self._pause)
         self._cache[(servo.name, register)] = value
 
     def read_role(self, servo: Servo, role: str) -> int | None:
         """The register playing ``role`` (smhw.servos ROLES), or None if the model has none."""
         reg = servo.model.role(role)
         return None if reg is None else self.read(servo, reg.name)
-
-    def _patiently(self, transaction: Callable[[], T]) -> T:
-        return patiently(transaction, self._pause)
 
 
 def patiently(transaction: Callable[[], T], pause: Callable[[float], None] | None) -> T:

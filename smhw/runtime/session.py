@@ -244,6 +244,8 @@ class Session:
             for link in self._links
         }
         self._slow = {link.name: slow_schedule(puppet, link, self.dt) for link in self._links}
+        self._slow_slots = max((len(g) for g in self._slow.values()), default=0)
+        """Slots in the slow-register schedule: the most chunks any bus has."""
         self._slow_queue = {link.name: SlowQueue(self.spec.slow_every) for link in self._links}
         self._fold = {
             link.name: fold_runs(puppet, link, self._slow[link.name], self._names[link.name][0])
@@ -733,7 +735,7 @@ class Session:
 
     def _slow_due(self, k: int) -> int | None:
         """The cycle's place in the slow-register schedule (None: no slow read this cycle)."""
-        return due_slot(k, self.spec.slow_every, max((len(g) for g in self._slow.values()), default=0))
+        return due_slot(k, self.spec.slow_every, self._slow_slots)
 
     def _read(self, link: Link, k: int) -> _Read:
         """Present positions (and alarms), then a waiting slow read if this cycle has time for it."""
