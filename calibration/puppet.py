@@ -12,6 +12,7 @@ import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
+from smhw.bundled import resolve_config
 from smhw.calibration.data import Calibration, ServoCalibration, default_path, load, require_servos, save
 from smhw.calibration.problems import CalibrationError, Problem
 from smhw.errors import ConfigError
@@ -26,7 +27,9 @@ REFERENCE_POSE = "rest"
 
 
 def load_uncalibrated(path: str | Path) -> Puppet:
-    """The puppet config at ``path`` with every servo uncalibrated, whatever calibration file exists."""
+    """The puppet config at ``path`` (or a bundled config's name) with every servo uncalibrated,
+    whatever calibration file exists."""
+    path = resolve_config(path)
     file = load_toml(path)
     spec = file.validate(PuppetSpec)
     neutral = Calibration(

@@ -30,6 +30,7 @@ COMMANDS: dict[str, str] = {
     "calibrate": "smhw.calibration.cli",
     "setup-motors": "smhw.calibration.cli",
     "walk": "smhw.motor.cli",
+    "configs": "smhw.bundled",
 }
 """Each subcommand and the module that registers it, in the order ``smhw --help`` lists them.
 

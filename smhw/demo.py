@@ -26,7 +26,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--record", default="signer-demo.csv", help="CSV recording to write (default: %(default)s)"
     )
     p.add_argument(
-        "--config", default=None, help="puppet config (default: configs/signer.toml of the checkout)"
+        "--config",
+        default=None,
+        help="puppet config, a file or a bundled name "
+        "(default: configs/signer.toml if it exists, else the bundled signer)",
     )
     p.set_defaults(func=run)
 

@@ -20,7 +20,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--config",
         metavar="CONFIG",
-        help=f"body config that sizes the signing space (default: {DEFAULT_CONFIG} if it exists)",
+        help=f"body config that sizes the signing space, a file or a bundled name (default: {DEFAULT_CONFIG} "
+        "if it exists, else the bundled human model)",
     )
     p.add_argument("-o", "--output", metavar="TARGETS.toml", help="target file to write (default: stdout)")
     p.add_argument(
@@ -39,14 +40,13 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def config_path(arg: str | None) -> Path:
-    """The body config to use: the argument, or the default human model of a source checkout."""
-    from smhw.errors import ConfigError
+    """The body config to use: the argument (a file or a bundled config's name), else the human
+    model: ``configs/human.toml`` of the working directory (a checkout), else the bundled one."""
+    from smhw.bundled import resolve_config
 
     if arg is not None:
-        return Path(arg)
-    if DEFAULT_CONFIG.exists():
-        return DEFAULT_CONFIG
-    raise ConfigError(f"no body config: give --config CONFIG ({DEFAULT_CONFIG} is not here)", key="--config")
+        return resolve_config(arg)
+    return DEFAULT_CONFIG if DEFAULT_CONFIG.exists() else resolve_config("human")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -2,7 +2,8 @@
 
 A gesture file has the suffix ``.gesture``. A name used in an utterance is looked up in the file
 itself, then in the files it imports, then as ``NAME.gesture`` in the file's directory and in the
-extra directories given (``search_path``; ``smhw compile -L DIR``). A file with utterances plays
+extra directories given (``search_path``; ``smhw compile -L DIR``), and last in the lexicon that
+ships with smhw (``configs/gestures``, installed as ``smhw.configs.gestures``). A file with utterances plays
 them in order; a file without plays its gestures in the order written.
 """
 
@@ -13,6 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
+from smhw.bundled import bundled_lexicon
 from smhw.errors import ConfigError
 from smhw.gesture.compiler import Compiler, Performance, Score
 from smhw.gesture.errors import EXPECTED, Source, Span, suggest
@@ -92,6 +94,7 @@ class Library:
             if gfile.path and Path(gfile.path).exists()
             else [*self.search_path]
         )
+        dirs.append(bundled_lexicon())
         for d in dirs:
             cand = d / f"{name}{GESTURE_SUFFIX}"
             if cand.exists():
@@ -156,10 +159,14 @@ def performances(
 
 
 def _source(path_or_text: str | Path) -> tuple[Source, Path | None]:
+    """The gesture source a compile was given: a file (a bare ``NAME.gesture`` that is not in the
+    working directory is taken from the bundled lexicon, if it is there), else gesture text."""
     if isinstance(path_or_text, Path) or (
         "\n" not in path_or_text and path_or_text.strip().lower().endswith(GESTURE_SUFFIX)
     ):
         p = Path(path_or_text)
+        if not p.exists() and p.parent == Path(".") and (bundled_lexicon() / p.name).exists():
+            p = bundled_lexicon() / p.name
         return Source.from_file(p, EXPECTED), p.resolve()
     return Source("<gesture>", str(path_or_text)), None
 

@@ -17,6 +17,7 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from smhw.bundled import resolve_config
 from smhw.model import kinematics
 from smhw.model.chains import Body, Chain, Joint
 from smhw.model.params import LoopParams
@@ -408,5 +409,6 @@ def _parent_first(file: TomlFile, chains: dict[str, Chain]) -> tuple[Chain, ...]
 
 
 def load_body(path: str | Path) -> Body:
-    """Read a body config (docs/model.md); errors name file, line and key."""
-    return build_body(load(path))
+    """Read a body config (docs/model.md), a file or a bundled config's name (``"human"``); errors
+    name file, line and key."""
+    return build_body(load(resolve_config(path)))

@@ -101,10 +101,11 @@ def _params(args: argparse.Namespace) -> dict[str, float]:
 
 def _body(config: str) -> tuple[Body, float]:
     """The body of a body config or of a puppet config, and the control rate to run it at offline."""
+    from smhw.bundled import resolve_config
     from smhw.model.config import load_body
     from smhw.tomlconf import load
 
-    if "servos" in load(config).data:
+    if "servos" in load(resolve_config(config)).data:
         from smhw.runtime import load_puppet
 
         puppet = load_puppet(config)

@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from smhw.bundled import resolve_config
 from smhw.errors import ConfigError
 from smhw.model.chains import Body
 from smhw.model.controller import Controller
@@ -45,7 +46,7 @@ PROGRAM_NAME = "walk.smp"
 
 def default_program(config: str | Path) -> Path:
     """``programs/walk.smp`` beside ``config`` (``configs/programs/walk.smp`` for ``configs/human.toml``)."""
-    path = Path(config).resolve().parent / "programs" / PROGRAM_NAME
+    path = resolve_config(config).resolve().parent / "programs" / PROGRAM_NAME
     if not path.exists():
         raise ConfigError(f"no walk program at {path}; give one with --program FILE", key="--program")
     return path

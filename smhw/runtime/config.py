@@ -34,6 +34,7 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from smhw.bundled import resolve_config
 from smhw.calibration.data import Calibration, ServoCalibration, default_path, require_servos
 from smhw.calibration.data import load as load_calibration
 from smhw.errors import ConfigError
@@ -200,8 +201,9 @@ def load_puppet(path: str | Path, *, calibration: str | Path | None = None) -> P
     The calibration comes from ``calibration`` (a file written by ``smhw calibrate``), else from
     the puppet's default calibration file (``smhw.calibration.data.default_path``) if it exists,
     else from the ``[calibration]`` tables of the config, else the uncalibrated default.
+    ``path`` is a file or the name of a bundled config (``"signer"``, ``smhw configs``).
     """
-    file = load(path)
+    file = load(resolve_config(path))
     if "buses" not in file.data and "servos" not in file.data:
         raise file.error(
             ("servos",),

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from rich.console import Console
 
-from smhw.errors import ConfigError
+from smhw.bundled import resolve_config
 from smhw.model.targets import Target
 from smhw.runtime.config import Puppet
 from smhw.runtime.session import PlayResult
@@ -31,14 +31,10 @@ SIGNER = Path("configs") / "signer.toml"
 
 
 def signer_config() -> Path:
-    """``configs/signer.toml`` of the working directory, else of the source tree this module is in."""
-    here = Path(__file__).resolve().parents[2] / SIGNER
-    for candidate in (Path.cwd() / SIGNER, here):
-        if candidate.exists():
-            return candidate
-    raise ConfigError(
-        f"cannot find {SIGNER} (looked in {Path.cwd()} and {here.parent.parent}): run from a checkout"
-    )
+    """``configs/signer.toml`` of the working directory (a checkout, maybe edited), else the
+    bundled signer (``smhw.configs``)."""
+    here = Path.cwd() / SIGNER
+    return here if here.exists() else resolve_config("signer")
 
 
 def demo_targets(puppet: Puppet, config: Path) -> list[Target]:
@@ -68,7 +64,7 @@ def run_demo(
     from smhw.runtime.summary import print_summary
 
     out = console or Console()
-    path = Path(config) if config is not None else signer_config()
+    path = resolve_config(config) if config is not None else signer_config()
     puppet = load_puppet(path)
     targets = demo_targets(puppet, path)
     with tempfile.TemporaryDirectory() as tmp:

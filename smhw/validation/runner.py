@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from smhw import __version__
+from smhw.bundled import resolve_config
 from smhw.errors import ConfigError
 from smhw.fileio import atomic_write_text
 from smhw.model.config import load_body
@@ -48,6 +49,7 @@ def run_validation(
         chosen = [s for s in STUDIES if s.name in only]
     out_dir = Path(out)
     out_dir.mkdir(parents=True, exist_ok=True)
+    config = resolve_config(config)
     body = load_body(config)
     ctx = StudyContext(body, out_dir, str(config), figures)
     report: dict[str, Any] = {

@@ -1,0 +1,165 @@
+"""The configs that ship inside the package, and how a config argument finds its file.
+
+Why: ``pip install smhw`` users have no checkout, so the puppets of ``configs/`` (the signer, the
+SO-101, the Koch arm, the biped, the human model) travel with the package as ``smhw.configs``,
+with the gesture lexicon and the motor programs beside them. Wherever a config is asked for,
+``--config signer`` (or ``load_puppet("signer")``) names a bundled one; anything that exists on
+disk is taken as the path it is, so a user's own file always wins. ``smhw configs`` lists them
+and exports editable copies.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+from smhw.errors import ConfigError
+
+PACKAGE = "smhw.configs"
+"""The data package that holds ``configs/`` of the source tree (pyproject.toml maps it)."""
+
+
+@dataclass(frozen=True)
+class BundledConfig:
+    name: str
+    path: Path
+    kind: str
+    """"puppet" (it has servos and buses) or "body" (the model only)."""
+    summary: str
+    """The first sentence of the file's opening comment: what it describes."""
+
+
+def root() -> Path:
+    """The directory of the bundled configs (inside the installed package).
+
+    Found through ``smhw`` itself: a data directory without ``__init__.py`` is a namespace
+    package, whose ``resources.files`` is not one directory."""
+    path = Path(str(resources.files("smhw"))) / PACKAGE.split(".")[1]
+    if not path.is_dir():
+        raise ConfigError(f"smhw is installed without its configs ({path} is missing); reinstall it")
+    return path
+
+
+def bundled_lexicon() -> Path:
+    """The gesture lexicon that ships with smhw (NAME.gesture files), the last place names are
+    looked up (:mod:`smhw.gesture.library`)."""
+    return root() / "gestures"
+
+
+def bundled() -> dict[str, BundledConfig]:
+    """Every bundled config by name (the file's stem), sorted."""
+    out: dict[str, BundledConfig] = {}
+    for path in sorted(root().glob("*.toml")):
+        text = path.read_text(encoding="utf-8")
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError:  # a broken bundled file is a packaging bug; still list it
+            data = {}
+        kind = "puppet" if "servos" in data else "body"
+        out[path.stem] = BundledConfig(path.stem, path.resolve(), kind, _summary(text))
+    return out
+
+
+def _summary(text: str, width: int = 88) -> str:
+    """The first sentence of the opening comment block, cut to ``width`` at a word."""
+    words: list[str] = []
+    for line in text.splitlines():
+        if not line.startswith("#") or not line.strip("# "):
+            break
+        words += line.lstrip("# ").split()
+    sentence = " ".join(words).split(". ")[0].rstrip(".")
+    if len(sentence) <= width:
+        return sentence
+    return sentence[: sentence.rfind(" ", 0, width - 3)] + " ..."
+
+
+def resolve_config(arg: str | Path) -> Path:
+    """The file a config argument means: an existing path as given, else a bundled config's name.
+
+    ``signer`` and ``signer.toml`` name the bundled signer. A path that does not exist is a
+    ConfigError that says which bundled config has that name, if one does (the README's
+    ``configs/signer.toml`` outside a checkout), and lists the bundled names otherwise.
+    """
+    path = Path(arg)
+    if path.exists():
+        return path
+    name = path.name[: -len(".toml")] if path.name.endswith(".toml") else path.name
+    known = bundled()
+    if path.parent == Path(".") and name in known:
+        return known[name].path
+    names = ", ".join(known)
+    if name in known:
+        hint = (
+            f"smhw ships a config named {name!r}: give `{name}` to use it, or "
+            f"`smhw configs export DIR` for copies to edit"
+        )
+    else:
+        hint = f"give a config file or the name of a bundled config ({names}; `smhw configs` lists them)"
+    raise ConfigError(f"file not found; {hint}", file=path)
+
+
+def export(dest: str | Path, *, force: bool = False) -> list[Path]:
+    """Copy every bundled file (configs, gesture lexicon, motor programs) under ``dest``.
+
+    Refuses, before copying anything, when a file would be overwritten (unless ``force``), so an
+    edited copy is never lost. Returns the files written.
+    """
+    src = root()
+    out = Path(dest)
+    files = sorted(p for p in src.rglob("*") if p.is_file() and "__pycache__" not in p.parts)
+    targets = [(p, out / p.relative_to(src)) for p in files]
+    clash = [t for _, t in targets if t.exists()]
+    if clash and not force:
+        shown = ", ".join(str(t) for t in clash[:3]) + (" ..." if len(clash) > 3 else "")
+        raise ConfigError(
+            f"would overwrite {len(clash)} file(s) ({shown}); use --force to replace them", file=out
+        )
+    if out.exists() and not out.is_dir():
+        raise ConfigError("exists and is not a directory", file=out)
+    for p, t in targets:
+        t.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(p, t)
+    return [t for _, t in targets]
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "configs",
+        help="list the configs that ship with smhw, or export copies to edit",
+        description=(
+            "The configs that ship with smhw (puppets and body models, with the gesture lexicon and "
+            "the motor programs). Any command's CONFIG can be one of these names. With no action: "
+            "list them."
+        ),
+    )
+    acts = p.add_subparsers(dest="action", metavar="ACTION")
+    acts.add_parser("list", help="name, kind and description of each (the default)")
+    path = acts.add_parser("path", help="print the file of a bundled config")
+    path.add_argument("name", metavar="NAME")
+    exp = acts.add_parser("export", help="copy every bundled file into DIR, to edit")
+    exp.add_argument("dest", metavar="DIR")
+    exp.add_argument("--force", action="store_true", help="replace files that exist in DIR")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    known = bundled()
+    if args.action == "path":
+        if args.name not in known:
+            raise ConfigError(f"no bundled config {args.name!r}; there are {', '.join(known)}")
+        print(known[args.name].path)
+        return 0
+    if args.action == "export":
+        written = export(args.dest, force=args.force)
+        example = Path(args.dest) / "signer.toml"
+        print(f"wrote {len(written)} files under {args.dest}; e.g. --config {example}")
+        return 0
+    width = max(len(n) for n in known)
+    for c in known.values():
+        print(f"{c.name:<{width}}  {c.kind:<6}  {c.summary}")
+    print(f"\n(in {root()}; `smhw configs export DIR` copies them to edit)")
+    return 0

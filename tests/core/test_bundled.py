@@ -1,0 +1,94 @@
+"""The configs that ship with smhw: names that stand for them, `smhw configs`, editable copies."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from smhw.bundled import bundled, bundled_lexicon, export, resolve_config, root
+from smhw.cli import main
+from smhw.errors import ConfigError
+from smhw.model.config import load_body
+from smhw.runtime import load_puppet
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_every_top_level_config_is_bundled_with_its_kind() -> None:
+    found = bundled()
+    assert sorted(found) == sorted(p.stem for p in (ROOT / "configs").glob("*.toml"))
+    assert found["signer"].kind == "puppet" and found["human"].kind == "body"
+    assert found["signer"].path.read_bytes() == (ROOT / "configs" / "signer.toml").read_bytes()
+    assert found["so101"].summary.startswith("SO-101 follower arm")
+    assert all(len(c.summary) <= 88 for c in found.values())
+
+
+def test_a_name_stands_for_a_bundled_config_but_a_file_on_disk_wins(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    assert resolve_config("signer") == bundled()["signer"].path
+    assert resolve_config("signer.toml") == bundled()["signer"].path
+    assert load_puppet("signer").name == "signer"
+    assert load_body("human").name
+    mine = tmp_path / "signer.toml"
+    mine.write_text("# my own\n")
+    assert resolve_config("signer.toml") == Path("signer.toml")  # the user's file, as given
+
+
+def test_a_missing_path_says_which_bundled_config_has_its_name(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)  # no configs/ here: the README's paths outside a checkout
+    with pytest.raises(ConfigError) as err:
+        load_puppet("configs/signer.toml")
+    text = str(err.value)
+    assert text.startswith("configs/signer.toml: file not found")
+    assert "give `signer`" in text and "smhw configs export" in text
+    with pytest.raises(ConfigError) as err:
+        resolve_config("sgner")
+    assert "biped, human, koch, signer, so101" in str(err.value)
+
+
+def test_export_copies_everything_and_never_overwrites_unasked(tmp_path: Path) -> None:
+    dest = tmp_path / "mine"
+    written = export(dest)
+    sources = sorted(p.relative_to(root()) for p in root().rglob("*") if p.is_file())
+    assert sorted(p.relative_to(dest) for p in written) == sources
+    hello = bundled_lexicon() / "hello.gesture"
+    assert (dest / "gestures" / "hello.gesture").read_bytes() == hello.read_bytes()
+    edited = dest / "signer.toml"
+    edited.write_text("# edited\n")
+    with pytest.raises(ConfigError, match="would overwrite 38 file"):
+        export(dest)
+    assert edited.read_text() == "# edited\n"  # refused before anything was copied
+    export(dest, force=True)
+    assert edited.read_bytes() == bundled()["signer"].path.read_bytes()
+    assert load_puppet(edited).name == "signer"  # an exported config works from where it is
+
+
+def test_the_configs_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["configs"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[3].split()[:2] == ["signer", "puppet"]
+    assert main(["configs", "path", "koch"]) == 0
+    assert Path(capsys.readouterr().out.strip()) == bundled()["koch"].path
+    assert main(["configs", "path", "nope"]) == 2
+    assert "no bundled config 'nope'; there are biped" in capsys.readouterr().err
+    assert main(["configs", "export", str(tmp_path / "x")]) == 0
+    assert (tmp_path / "x" / "programs" / "walk.smp").exists()
+    assert main(["configs", "export", str(tmp_path / "x")]) == 2
+    assert "use --force" in capsys.readouterr().err
+
+
+def test_a_bare_gesture_name_comes_from_the_bundled_lexicon(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`smhw compile hello.gesture` and an utterance naming lexicon gestures work anywhere."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "mine.gesture").write_text("utterance:\n    hello\n    more\n")
+    assert main(["compile", "hello.gesture", "-o", "a.toml"]) == 0
+    assert main(["compile", "mine.gesture", "-o", "b.toml"]) == 0
+    assert "[[target]]" in (tmp_path / "a.toml").read_text()
+    assert (tmp_path / "b.toml").stat().st_size > (tmp_path / "a.toml").stat().st_size
