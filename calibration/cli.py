@@ -24,7 +24,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         "range stays clear of the encoder's wrap, EEPROM written and verified, and the calibration file "
         "written atomically. --apply writes an existing file to the servos' EEPROM, --check compares them.",
     )
-    p.add_argument("config", metavar="CONFIG", help="puppet config, e.g. configs/so101.toml")
+    p.add_argument(
+        "config",
+        metavar="CONFIG",
+        help="puppet config: a file, or a bundled name such as so101 (smhw configs)",
+    )
     p.add_argument(
         "--bus",
         action="append",
@@ -82,7 +86,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         "verified. A motor already set up for another joint is refused. --port sim tries it on simulated "
         "factory-new motors.",
     )
-    m.add_argument("config", metavar="CONFIG", help="puppet config, e.g. configs/koch.toml")
+    m.add_argument(
+        "config",
+        metavar="CONFIG",
+        help="puppet config: a file, or a bundled name such as koch (smhw configs)",
+    )
     m.add_argument(
         "--port",
         required=True,

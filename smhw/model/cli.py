@@ -18,7 +18,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "targets", metavar="TARGETS", help="target file (TOML) or gesture file (.gesture, docs/gestures.md)"
     )
-    p.add_argument("--config", required=True, metavar="CONFIG", help="body config, e.g. configs/human.toml")
+    p.add_argument(
+        "--config",
+        required=True,
+        metavar="CONFIG",
+        help="body config: a file, or a bundled name such as human (smhw configs)",
+    )
     p.add_argument("--rate", type=float, metavar="HZ", help="tick rate (default: the fastest chain's rate)")
     p.add_argument(
         "--duration", type=float, metavar="S", help="run length (default: last target + 1 s to settle)"

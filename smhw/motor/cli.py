@@ -34,7 +34,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "docs/locomotion.md describes the language, the walk and its validation.",
     )
     p.add_argument(
-        "config", metavar="CONFIG", help="body or puppet config, e.g. configs/human.toml, configs/biped.toml"
+        "config",
+        metavar="CONFIG",
+        help="body or puppet config: a file, or a bundled name such as human or biped (smhw configs)",
     )
     p.add_argument(
         "--steps", type=int, metavar="N", help="footfalls before stopping (program parameter 'steps')"

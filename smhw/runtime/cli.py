@@ -35,7 +35,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         "show", metavar="TARGETS.toml|GESTURE", help="target file (TOML) or gesture file (*.gesture)"
     )
     p.add_argument(
-        "--config", required=True, metavar="CONFIG", help="puppet config, e.g. configs/signer.toml"
+        "--config",
+        required=True,
+        metavar="CONFIG",
+        help="puppet config: a file, or a bundled name such as signer (smhw configs)",
     )
     p.add_argument(
         "--bus",

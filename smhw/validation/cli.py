@@ -15,7 +15,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Run the validation studies (pointing speed profiles, two-thirds power law, "
         "concatenation, Fitts' law, isochrony) on a body and write DIR/report.json and PNG figures.",
     )
-    p.add_argument("--config", metavar="CONFIG", help=f"body config (default: {DEFAULT_CONFIG} if it exists)")
+    p.add_argument(
+        "--config",
+        metavar="CONFIG",
+        help=f"body config: a file or a bundled name (default: {DEFAULT_CONFIG} "
+        "if it exists, else the bundled human model)",
+    )
     p.add_argument(
         "-o", "--output", required=True, metavar="DIR", help="directory for report.json and figures"
     )
