@@ -79,6 +79,19 @@ class _ReadEntry:
 
 
 @dataclass
+class _ReadPlan:
+    """A group read worked out once: its servos' entries, requests and health records."""
+
+    entries: list[_ReadEntry]
+    label: str
+    ids: list[int]
+    requests: list[tuple[int, int, int]]
+    """(servo, address, length) of each entry: what :meth:`ServoBus._xfer_group_read` is asked."""
+    health: list[ServoHealth]
+    by_id: dict[int, _ReadEntry]
+
+
+@dataclass
 class _WriteEntry:
     id: int
     register: Register
@@ -86,6 +99,17 @@ class _WriteEntry:
     hi: int
     encode: Callable[[int], bytes]
     after: bool  # an EEPROM or torque write: the bus's cached servo state must follow it
+
+
+@dataclass
+class _WritePlan:
+    """A group write worked out once."""
+
+    entries: list[_WriteEntry]
+    layout: tuple[int, int] | None
+    """(address, size) when the register is at the same place on every servo: one SYNC_WRITE."""
+    eeprom: bool
+    after: bool
 
 
 def supported_bauds(family: str, protocols: Iterable[str] | None = None) -> list[int]:
@@ -142,8 +166,9 @@ class ServoBus(ABC):
         self._torque: dict[int, bool] = {}
         self._eeprom: dict[tuple[int, str], int] = {}
         self._bounds: dict[tuple[int, str], tuple[int, int]] = {}
-        self._read_plans: dict[tuple[tuple[str, ...], tuple[int, ...]], list[_ReadEntry]] = {}
-        self._write_plans: dict[tuple[str, tuple[int, ...]], list[_WriteEntry]] = {}
+        self._read_plans: dict[tuple[tuple[str, ...], tuple[int, ...]], _ReadPlan] = {}
+        self._bulk_plans: dict[tuple[tuple[int, tuple[str, ...]], ...], _ReadPlan] = {}
+        self._write_plans: dict[tuple[str, tuple[int, ...]], _WritePlan] = {}
         self._checked_ids: set[tuple[int, ...]] = set()
         self.garbled: set[int | None] = set()
         """IDs whose ping replies in the last :meth:`broadcast_ping` could not be framed (None: bytes
@@ -414,10 +439,10 @@ class ServoBus(ABC):
             result: GroupRead[Any] = GroupRead()
             plan = self._read_plans.get((names, ids))
             if plan is None:
-                plan = self._plan_read(names, ids, result)
-            if plan:
-                raw = self._group_read(plan, "+".join(names), result)
-                for entry in plan:
+                plan = self._read_plan(self._plan_read(names, ids, result), "+".join(names))
+            if plan.entries:
+                raw = self._group_read(plan, plan.label, result)
+                for entry in plan.entries:
                     data = raw.get(entry.id)
                     if data is None:
                         continue
@@ -443,19 +468,29 @@ class ServoBus(ABC):
         """
         with self._lock:
             result: GroupRead[dict[str, int]] = GroupRead()
-            plan: list[_ReadEntry] = []
-            for servo, registers in requests.items():
-                names: tuple[str, ...] = (registers,) if isinstance(registers, str) else tuple(registers)
-                if not names:
-                    raise BusError(f"servo {servo}: group_read needs at least one register name", servo=servo)
-                ids = self._target_ids((servo,))
-                entry = self._read_plans.get((names, ids))
-                if entry is None:
-                    entry = self._plan_read(names, ids, result)
-                plan += entry
-            if plan:
+            key = tuple(
+                (servo, (registers,) if isinstance(registers, str) else tuple(registers))
+                for servo, registers in requests.items()
+            )
+            plan = self._bulk_plans.get(key)
+            if plan is None:
+                entries: list[_ReadEntry] = []
+                for servo, names in key:
+                    if not names:
+                        raise BusError(
+                            f"servo {servo}: group_read needs at least one register name", servo=servo
+                        )
+                    ids = self._target_ids((servo,))
+                    known = self._read_plans.get((names, ids))
+                    if known is None:
+                        known = self._read_plan(self._plan_read(names, ids, result), "+".join(names))
+                    entries += known.entries
+                plan = self._read_plan(entries, "bulk")
+                if not result.failures:  # every servo's model known: the plan holds for the next time
+                    self._bulk_plans[key] = plan
+            if plan.entries:
                 raw = self._group_read(plan, "bulk", result)
-                for e in plan:
+                for e in plan.entries:
                     data = raw.get(e.id)
                     if data is not None:
                         result[e.id] = {name: decode(data[off:end]) for name, off, end, decode in e.fields}
@@ -473,26 +508,26 @@ class ServoBus(ABC):
             plan = self._write_plans.get((register, ids))
             if plan is None:
                 plan = self._plan_write(register, ids)
-            groups: dict[tuple[int, int], list[tuple[int, bytes]]] = {}
-            for entry in plan:
-                value = values[entry.id]
+            items: list[tuple[int, bytes]] = []
+            for entry, value in zip(plan.entries, values.values(), strict=True):  # both in ``ids`` order
                 if type(value) is not int:
                     value = self._as_int(entry.id, register, value)
                 if value < entry.lo or value > entry.hi:
                     self._check_range(entry.id, entry.register, value, entry.lo, entry.hi)
-                reg = entry.register
-                key = (reg.address, reg.size)
-                items = groups.get(key)
-                if items is None:
-                    items = groups[key] = []
                 items.append((entry.id, entry.encode(value)))
-            if plan[0].register.area == "EEPROM":
-                for entry in plan:
+            if plan.eeprom:
+                for entry in plan.entries:
                     self._check_torque_off(entry.id, self._models[entry.id], entry.register)
-            for (address, size), items in groups.items():
-                self._xfer_sync_write(address, size, items)
-            if plan[0].after:
-                for entry in plan:
+            if plan.layout is not None:
+                self._xfer_sync_write(*plan.layout, items)
+            else:  # one SYNC_WRITE per place the register is at, in the order the servos come
+                groups: dict[tuple[int, int], list[tuple[int, bytes]]] = {}
+                for entry, item in zip(plan.entries, items, strict=True):
+                    groups.setdefault((entry.register.address, entry.register.size), []).append(item)
+                for (address, size), group in groups.items():
+                    self._xfer_sync_write(address, size, group)
+            if plan.after:
+                for entry in plan.entries:
                     self._after_write(entry.id, self._models[entry.id], entry.register, int(values[entry.id]))
 
     def _target_ids(self, servos: Iterable[int] | None) -> tuple[int, ...]:
@@ -541,10 +576,20 @@ class ServoBus(ABC):
             ]
             plan.append(_ReadEntry(servo, start, length, fields))
         if complete:
-            self._read_plans[(names, ids)] = plan
+            self._read_plans[(names, ids)] = self._read_plan(plan, "+".join(names))
         return plan
 
-    def _plan_write(self, register: str, ids: tuple[int, ...]) -> list[_WriteEntry]:
+    def _read_plan(self, entries: list[_ReadEntry], label: str) -> _ReadPlan:
+        return _ReadPlan(
+            entries,
+            label,
+            [e.id for e in entries],
+            [(e.id, e.address, e.length) for e in entries],
+            [self._health_of(e.id) for e in entries],
+            {e.id: e for e in entries},
+        )
+
+    def _plan_write(self, register: str, ids: tuple[int, ...]) -> _WritePlan:
         plan = []
         for servo in ids:
             model = self.model(servo)
@@ -553,37 +598,58 @@ class ServoBus(ABC):
             lo, hi = self._bounds_for(servo, model, reg)
             after = reg.area == "EEPROM" or register == model.roles.get("torque_enable")
             plan.append(_WriteEntry(servo, reg, lo, hi, field_encoder(reg, model.byteorder), after))
-        self._write_plans[(register, ids)] = plan
-        return plan
+        layouts = {(e.register.address, e.register.size) for e in plan}
+        out = _WritePlan(
+            plan,
+            next(iter(layouts)) if len(layouts) == 1 else None,
+            plan[0].register.area == "EEPROM",
+            plan[0].after,
+        )
+        self._write_plans[(register, ids)] = out
+        return out
 
-    def _group_read(self, plan: list[_ReadEntry], label: str, result: GroupRead[Any]) -> dict[int, bytes]:
+    def _group_read(self, plan: _ReadPlan, label: str, result: GroupRead[Any]) -> dict[int, bytes]:
         """Run the group read with retries of the servos that failed; fills result.failures."""
-        by_id = {e.id: e for e in plan}
-        pending = [e.id for e in plan]
+        replies = self._xfer_group_read(plan.requests, self._fast_read_ok(plan.ids))
         got: dict[int, bytes] = {}
+        pending = []
+        for entry, health in zip(plan.entries, plan.health, strict=True):  # the healthy case, in short
+            health.transactions += 1
+            reply = replies.get(entry.id)
+            if reply is not None and not isinstance(reply, Fail):
+                data, status = reply
+                if not status and len(data) >= entry.length:
+                    health.consecutive_failures = 0
+                    got[entry.id] = data
+                    continue
+            pending.append(entry.id)
+        if pending:
+            self._group_read_rest(plan, label, result, replies, pending, got)
+        return got
+
+    def _group_read_rest(
+        self,
+        plan: _ReadPlan,
+        label: str,
+        result: GroupRead[Any],
+        replies: Mapping[int, Reply | Fail],
+        pending: list[int],
+        got: dict[int, bytes],
+    ) -> None:
+        """The servos of a group read whose first reply was missing, damaged or flagged: judged,
+        and asked again (one by one: retries use the per-servo transaction, which isolates a
+        failing servo) up to ``retries`` times."""
+        by_id = plan.by_id
         last: dict[int, Fail] = {}
-        fast = self._fast_read_ok(pending)
-        tries = 0
-        requests = [(e.id, e.address, e.length) for e in plan]
-        while pending and tries <= self.retries:
-            tries += 1
-            if tries > 1:
-                requests = [(i, by_id[i].address, by_id[i].length) for i in pending]
-            replies = self._xfer_group_read(requests, fast)
-            fast = False  # retries use the per-servo transaction, which isolates a failing servo
+        tries = 1
+        while True:
             still = []
             for servo in pending:
                 health = self._health_of(servo)
-                health.transactions += 1
-                reply = replies.get(servo) or Fail("timeout")
-                if tries == 1 and not isinstance(reply, Fail):
-                    data, status = reply
-                    if not status and len(data) >= by_id[servo].length:
-                        health.consecutive_failures = 0  # the healthy case, in short
-                        got[servo] = data
-                        continue
                 if tries > 1:
+                    health.transactions += 1
                     health.retries += 1
+                reply = replies.get(servo) or Fail("timeout")
                 if isinstance(reply, Fail):
                     self._note_fail(health, reply, "SYNC_READ", label)
                     last[servo] = reply
@@ -615,9 +681,13 @@ class ServoBus(ABC):
                 health.consecutive_failures = 0
                 got[servo] = data
             pending = still
+            if not pending or tries > self.retries:
+                break
+            tries += 1
+            requests = [(i, by_id[i].address, by_id[i].length) for i in pending]
+            replies = self._xfer_group_read(requests, False)
         for servo in pending:
             result.failures[servo] = self._fail_error(servo, "SYNC_READ", label, last[servo], tries)
-        return got
 
     # == torque and reboot ========================================================================
     def torque_on(self, servos: Iterable[int] | None = None) -> None:
@@ -1041,4 +1111,5 @@ class ServoBus(ABC):
 
     def _forget_plans(self) -> None:
         self._read_plans.clear()
+        self._bulk_plans.clear()
         self._write_plans.clear()

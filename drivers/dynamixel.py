@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import contextlib
 from collections.abc import Mapping, Sequence
-from typing import Any, ClassVar
+from typing import Any, ClassVar, cast
 
 from dynamixel_sdk import robotis_def as rd
 from dynamixel_sdk.protocol1_packet_handler import Protocol1PacketHandler
@@ -32,6 +32,8 @@ from smhw.transport import Transport
 
 FAST_SYNC_READ_FIRMWARE: dict[str, int] = {"xl330-m288": 46, "xl430-w250": 45, "xm430-w350": 45}
 """Lowest firmware with FAST_SYNC_READ (0x8A), per model (servo-protocols.md §1.4)."""
+NO_FIRMWARE = 1 << 62
+"""Above any firmware number: the lowest firmware with FAST_SYNC_READ of a model that has none."""
 
 P2_HARDWARE_ALARMS = {
     0: "input voltage",
@@ -215,8 +217,8 @@ class DynamixelBus(ServoBus):
     ) -> dict[int, Reply | Fail]:
         port = self.port
         port.is_using = False
-        lengths = {servo: length for servo, _, length in requests}
         if not self._p2():
+            lengths = {servo: length for servo, _, length in requests}
             param: list[int] = []
             for servo, address, length in requests:
                 param += (length, servo, address)
@@ -241,6 +243,7 @@ class DynamixelBus(ServoBus):
             return dict.fromkeys(ids, fail)
         if fast:
             return self._fast_reply(ids, [length for _, _, length in requests], name)
+        lengths = {servo: length for servo, _, length in requests}
         total = sum(P2_STATUS_OVERHEAD + n for n in lengths.values())  # the SDK's is short (D7)
         port.expect(total, len(ids))
         port.fill(total)
@@ -266,7 +269,7 @@ class DynamixelBus(ServoBus):
         train = dxl2_status_train(port.buffered(), ids, length)
         if train is not None:
             port.consume(total)
-            return dict(train)
+            return cast("dict[int, Reply | Fail]", train)
         return collect(lambda: self.ph.rxPacket(port, False), port, dict.fromkeys(ids, length), P2_LAYOUT)
 
     def _fast_reply(
@@ -284,7 +287,7 @@ class DynamixelBus(ServoBus):
             train = dxl2_fast_train(port.buffered(), ids, length)
             if train is not None:  # otherwise the SDK frames what came
                 port.consume(total)
-                return dict(train)
+                return cast("dict[int, Reply | Fail]", train)
         lengths = [length] * len(ids) if isinstance(length, int) else length
         rx, result = self.ph.rxPacket(port, True)
         out: dict[int, Reply | Fail] = {}
@@ -317,6 +320,13 @@ class DynamixelBus(ServoBus):
     def _fast_read_ok(self, servos: Sequence[int]) -> bool:
         if not self._p2() or self.fast_sync_read == "off":
             return False
+        infos, lowest = self._info, FAST_SYNC_READ_FIRMWARE
+        for servo in servos:  # the usual answer, in short: every servo has it
+            info = infos.get(servo)
+            if info is None or info.model is None or info.firmware < lowest.get(info.model.name, NO_FIRMWARE):
+                break
+        else:
+            return True
         missing = []
         for servo in servos:
             info = self._info.get(servo)
