@@ -140,6 +140,9 @@ class GoalLimiter:
         self.last = np.zeros(len(jmap), dtype=np.int64)
         """The goal last written to each servo (ticks)."""
         self.counts = ClampCounts.zeros(len(jmap))
+        self._step_dt = math.nan
+        self._step = self._neg_step = np.zeros(len(jmap), dtype=np.int64)
+        """The last cycle length's velocity limit (ticks per cycle), and its negative."""
 
     def reset(self, ticks: I64 | F64) -> I64:
         """Start from the present positions; returns the first goals (pulled into the safe range)."""
@@ -152,11 +155,15 @@ class GoalLimiter:
         """Safe goals for one cycle ``dt`` s after the last; servos not ``active`` keep their last goal."""
         jm = self.jmap
         wanted = np.rint(want).astype(np.int64)
-        in_range = np.clip(wanted, jm.lo, jm.hi)
-        step = np.maximum(1, np.floor(jm.max_ticks_per_s * dt)).astype(np.int64)
+        # np.clip(x, lo, hi) is minimum(maximum(x, lo), hi); the ufuncs skip its Python wrapper
+        in_range = np.minimum(np.maximum(wanted, jm.lo), jm.hi)
+        if dt != self._step_dt:  # the cycle length is almost always the same as the last one's
+            self._step = np.maximum(1, np.floor(jm.max_ticks_per_s * dt)).astype(np.int64)
+            self._neg_step = -self._step
+            self._step_dt = dt
         move = in_range - self.last
-        limited = np.clip(move, -step, step)
-        goal = np.clip(self.last + limited, jm.lo, jm.hi)
+        limited = np.minimum(np.maximum(move, self._neg_step), self._step)
+        goal = np.minimum(np.maximum(self.last + limited, jm.lo), jm.hi)
         if active is not None:
             goal = np.where(active, goal, self.last)
             self.counts.range += (in_range != wanted) & active

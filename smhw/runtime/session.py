@@ -165,6 +165,28 @@ class _Read:
 
 
 @dataclass
+class _Live:
+    """One bus's servos still in the show, as the cycle uses them (rebuilt when one fails)."""
+
+    index: NDArray[np.intp]
+    """Their joint-map indices."""
+    ids: tuple[int, ...]
+    pairs: tuple[tuple[int, int], ...]
+    """(joint-map index, ID) of each."""
+
+
+@dataclass(frozen=True)
+class _SlowChecks:
+    """Where one servo's slow-register values go in the watchdog (its model's registers)."""
+
+    i: int
+    id: int
+    power: tuple[tuple[str, str, float | None], ...]
+    """(watchdog check, register, scale) for temperature and voltage, in that order."""
+    torque: str | None
+
+
+@dataclass
 class _Slow:
     """What one bus's slow read gave (registers by name, by ID)."""
 
@@ -198,7 +220,8 @@ class Session:
         self.limiter = GoalLimiter(self.jmap)
         n = len(self.jmap)
         self.active = np.ones(n, dtype=bool)
-        """Servos still in the show (not failed)."""
+        """Servos still in the show (not failed); cleared only by ``_failed``, which keeps the
+        per-bus tables of the servos still in the show (``_live``) in step."""
         self.ticks = np.zeros(n)
         self.fresh = np.zeros(n, dtype=bool)
         self.age = np.zeros(n, dtype=np.int64)
@@ -246,12 +269,16 @@ class Session:
         self._slow = {link.name: slow_schedule(puppet, link, self.dt) for link in self._links}
         self._slow_slots = max((len(g) for g in self._slow.values()), default=0)
         """Slots in the slow-register schedule: the most chunks any bus has."""
+        self._due = _due_table(self.spec.slow_every, self._slow_slots)
+        """The slow-schedule slot of each cycle, by cycle modulo the table's length."""
         self._slow_queue = {link.name: SlowQueue(self.spec.slow_every) for link in self._links}
         self._fold = {
             link.name: fold_runs(puppet, link, self._slow[link.name], self._names[link.name][0])
             for link in self._links
         }
         """Per bus and slot, the run read in place of Present Position when the slot is folded."""
+        self._live = {link.name: self._live_on(link) for link in self._links}
+        self._slow_checks = {link.name: self._slow_checks_of(link) for link in self._links}
         self._fold_now: dict[str, int] = {}
         """The slot each bus folds into this cycle's position read."""
         self._rest_of_cycle = Recent()
@@ -265,12 +292,33 @@ class Session:
         self._last: tuple[F64, F64] | None = None
         """The last cycle's model row and commanded joint pose."""
         self._k_read = 0
+        self._measured = self.jmap.angles(self.ticks)
+        """This cycle's measured servo angles (rad), from :attr:`ticks` once they are read."""
+        self._observed = [c for c in self.body.chains if c.loop.observe == "measured"]
+        """Chains whose model observes the measured pose (the others their own state)."""
         self._started = False
         self._torque_left: list[str] = []
         self.ramp_in = 0.0
         self.show_time = 0.0
         self.duration = 0.0
         self._closed = False
+
+    def _live_on(self, link: Link) -> _Live:
+        pairs = tuple((i, sid) for i, sid in zip(link.servos, link.ids, strict=True) if self.active[i])
+        return _Live(np.array([i for i, _ in pairs], dtype=np.intp), tuple(s for _, s in pairs), pairs)
+
+    def _slow_checks_of(self, link: Link) -> list[_SlowChecks]:
+        out = []
+        for i, sid in zip(link.servos, link.ids, strict=True):
+            model = self.puppet.servos[i].model
+            power = []
+            for role, check in (("present_temperature", "temperature"), ("present_voltage", "voltage")):
+                reg = model.role(role)
+                if reg is not None:
+                    power.append((check, reg.name, reg.scale))
+            torque = model.role("torque_enable")
+            out.append(_SlowChecks(i, sid, tuple(power), torque.name if torque is not None else None))
+        return out
 
     def _check_register_names(self) -> None:
         for link in self._links:
@@ -555,6 +603,7 @@ class Session:
         reads = self.lockstep.run(lambda link: self._read(link, k))
         read_end = self.clock.now()
         self._take_reads(reads, k)
+        self._measured = self.jmap.angles(self.ticks)
         self._react()
         if self.phase == "ramp-in" and t >= -1e-9:
             self.phase = "show"
@@ -585,7 +634,8 @@ class Session:
         self._track(self.phase == "show")
         goals = self.limiter(self.jmap.ticks(angles), max(elapsed, self.dt), self.active)
         self._prev_goal_angles = self.jmap.angles(goals.astype(float))
-        writes = self.lockstep.run(lambda link: self._write(link, goals))
+        goal_list = goals.tolist()
+        writes = self.lockstep.run(lambda link: self._write(link, goal_list))
         for link, out in zip(self._links, writes, strict=True):
             if out.error is not None:
                 self._bus_failed(link, out.error, "write")
@@ -598,7 +648,7 @@ class Session:
     def _record(self, row: F64, q_cmd: F64, hook_values: list[float]) -> None:
         if self.recorder is None or self.recording_error is not None:
             return
-        measured = self.jmap.joints_from_servos(q_cmd, self.jmap.angles(self.ticks), self.fresh)
+        measured = self.jmap.joints_from_servos(q_cmd, self._measured, self.fresh)
         measured = np.where(self.jmap.driven & self._joint_fresh(), measured, np.nan)
         if not hook_values and self.hooks:
             hook_values = [math.nan] * sum(len(h.columns) for h in self.hooks)
@@ -616,10 +666,10 @@ class Session:
     def _show_step(self, t: float) -> list[float]:
         ctl = self.controller
         usable = self.active & (self.age < self.spec.watchdog.missed_cycles)
-        observed = [c for c in self.body.chains if c.loop.observe == "measured"]
+        observed = self._observed
         q_meas: F64 | None = None
         if observed or self.hooks:
-            q_meas = self.jmap.joints_from_servos(ctl.y, self.jmap.angles(self.ticks), usable)
+            q_meas = self.jmap.joints_from_servos(ctl.y, self._measured, usable)
         for c in observed:
             assert q_meas is not None
             ctl.observe(c.name, q_meas[ctl.slice(c.name)])
@@ -735,12 +785,12 @@ class Session:
 
     def _slow_due(self, k: int) -> int | None:
         """The cycle's place in the slow-register schedule (None: no slow read this cycle)."""
-        return due_slot(k, self.spec.slow_every, self._slow_slots)
+        return self._due[k % len(self._due)]
 
     def _read(self, link: Link, k: int) -> _Read:
         """Present positions (and alarms), then a waiting slow read if this cycle has time for it."""
         out = _Read()
-        ids = [link.ids[j] for j, i in enumerate(link.servos) if self.active[i]]
+        ids = self._live[link.name].ids
         off = self._disable.pop(link.name, None)
         if off:
             with contextlib.suppress(BusError):
@@ -752,15 +802,16 @@ class Session:
         r: GroupRead[int] | GroupRead[dict[str, int]]
         if fold is None:
             r = link.bus.sync_read(position, ids)
-            out.positions.update(r)
+            out.positions = r
         else:  # the slot's servos read the run from Present Position through their slow registers
             names, chunk = self._slow[link.name][fold]
             run = self._fold[link.name][fold]
             assert run is not None
             r = link.bus.group_read({sid: run if sid in chunk else position for sid in ids})
-            out.positions.update((sid, v[position]) for sid, v in r.items())
+            out.positions = {sid: v[position] for sid, v in r.items()}
             out.slow = _Slow({n: {sid: r[sid][n] for sid in chunk if sid in r} for n in names})
-        out.failed = {sid: str(err) for sid, err in r.failures.items()}
+        if r.failures:
+            out.failed = {sid: str(err) for sid, err in r.failures.items()}
         for sid in r.alerts:
             with contextlib.suppress(BusError):
                 out.alarms[sid] = link.bus.hardware_errors(sid)
@@ -799,8 +850,8 @@ class Session:
             into[names[0]] = dict(link.bus.sync_read(names[0], good))
         return True
 
-    def _write(self, link: Link, goals: NDArray[np.int64]) -> None:
-        values = {link.ids[j]: int(goals[i]) for j, i in enumerate(link.servos) if self.active[i]}
+    def _write(self, link: Link, goals: list[int]) -> None:
+        values = {sid: goals[i] for i, sid in self._live[link.name].pairs}
         if values:
             link.bus.sync_write(self._names[link.name][1], values)
 
@@ -816,23 +867,38 @@ class Session:
                 self._bus_failed(link, out.error, "read")
                 continue
             assert value is not None
-            for j, i in enumerate(link.servos):
-                if not self.active[i]:
-                    continue
-                sid = link.ids[j]
-                got = value.positions.get(sid)
-                if got is not None:
-                    self.ticks[i] = got
-                    self.fresh[i] = True
-                    self.age[i] = 0
+            live = self._live[link.name]
+            if not value.alarms and len(value.positions) == len(live.ids):
+                # every servo still in the show answered, none flagged an alarm: all at once
+                self.ticks[live.index] = [value.positions[sid] for sid in live.ids]
+                self.fresh[live.index] = True
+                self.age[live.index] = 0
+                for i, _ in live.pairs:
                     wd.last_ok[i] = k
-                else:
-                    self.missed_reads[i] += 1
-                    self._failed(i, wd.position(i, False, value.failed.get(sid, "")))
-                if value.alarms and sid in value.alarms:
-                    self._failed(i, wd.alarms(i, value.alarms[sid]))
+            else:
+                self._take_positions(link, value, k)
             if value.slow is not None:
                 self._take_slow(link, value.slow)
+
+    def _take_positions(self, link: Link, value: _Read, k: int) -> None:
+        """Servo by servo: some did not answer, or flagged an alarm."""
+        wd = self.watchdog
+        assert wd is not None
+        for j, i in enumerate(link.servos):
+            if not self.active[i]:
+                continue
+            sid = link.ids[j]
+            got = value.positions.get(sid)
+            if got is not None:
+                self.ticks[i] = got
+                self.fresh[i] = True
+                self.age[i] = 0
+                wd.last_ok[i] = k
+            else:
+                self.missed_reads[i] += 1
+                self._failed(i, wd.position(i, False, value.failed.get(sid, "")))
+            if value.alarms and sid in value.alarms:
+                self._failed(i, wd.alarms(i, value.alarms[sid]))
 
     def _take_slow(self, link: Link, out: _Slow) -> None:
         if out.error is not None:
@@ -842,22 +908,21 @@ class Session:
             return
         wd = self.watchdog
         assert wd is not None
-        for j, i in enumerate(link.servos):
-            if not self.active[i]:
+        judges = {"temperature": wd.temperature, "voltage": wd.voltage}
+        active = self.active
+        for c in self._slow_checks[link.name]:
+            i, sid = c.i, c.id
+            if not active[i]:
                 continue
-            sid = link.ids[j]
-            model = self.puppet.servos[i].model
-            for role, judge in (
-                ("present_temperature", wd.temperature),
-                ("present_voltage", wd.voltage),
-            ):
-                reg = model.role(role)
-                if reg is not None and sid in slow.get(reg.name, {}):
-                    raw = slow[reg.name][sid]
-                    self._failed(i, judge(i, raw * reg.scale if reg.scale else float(raw)))
-            reg = model.role("torque_enable")
-            if reg is not None and sid in slow.get(reg.name, {}):
-                self._failed(i, wd.torque(i, slow[reg.name][sid] != 0))
+            for check, name, scale in c.power:
+                values = slow.get(name)
+                if values is not None and sid in values:
+                    raw = values[sid]
+                    self._failed(i, judges[check](i, raw * scale if scale else float(raw)))
+            if c.torque is not None:
+                values = slow.get(c.torque)
+                if values is not None and sid in values:
+                    self._failed(i, wd.torque(i, values[sid] != 0))
 
     def _bus_failed(self, link: Link, error: BaseException, what: str) -> None:
         wd = self.watchdog
@@ -878,6 +943,9 @@ class Session:
         if event is None:
             return
         self.active[i] = False
+        for link in self._links:
+            if i in link.servos:
+                self._live[link.name] = self._live_on(link)
         s = self.puppet.servos[i]
         self._disable.setdefault(s.bus, []).append(s.id)
         if self.spec.watchdog.on_fault == "stop":
@@ -888,8 +956,7 @@ class Session:
     def _track(self, in_show: bool) -> None:
         if not in_show or self._prev_goal_angles is None:
             return
-        measured = self.jmap.angles(self.ticks)
-        err = np.where(self.fresh & self.active, np.abs(measured - self._prev_goal_angles), 0.0)
+        err = np.where(self.fresh & self.active, np.abs(self._measured - self._prev_goal_angles), 0.0)
         np.maximum(self.worst, err, out=self.worst)
 
     def _joint_fresh(self) -> BOOL:
@@ -961,6 +1028,12 @@ class Session:
     @property
     def links(self) -> list[Link]:
         return list(self._links)
+
+
+def _due_table(every: int, slots: int) -> list[int | None]:
+    """:func:`due_slot` of each cycle over one repeat of the schedule (cycle k: entry k % length)."""
+    length = slots if 0 < every < slots else max(1, every)
+    return [due_slot(k, every, slots) for k in range(length)]
 
 
 def warm_up(body: Body, targets: Sequence[Target]) -> None:
