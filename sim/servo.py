@@ -148,6 +148,11 @@ class Codec:
     lo: int
     hi: int
     """The range :meth:`SimServo._set_if` clamps to (what the field can carry)."""
+    name: str
+    writable: bool
+    eeprom: bool
+    """The register's name, whether the host may write it, whether it is in the EEPROM area:
+    ``reg``'s, kept here for the write path."""
 
     def decode(self, data: bytes, byteorder: ByteOrder) -> int:
         """The signed value of the register's bytes ``data``."""
@@ -176,7 +181,9 @@ def layout(model: ServoModel) -> Layout:
             lo, hi = -((1 << reg.sign_bit) - 1), (1 << reg.sign_bit) - 1
         plain = reg.sign != "sign_magnitude" and (model.byteorder == "little" or reg.size == 1)
         signed = (reg.sign == "twos") if plain and reg.size in (1, 2, 4) else None
-        codecs[reg.name] = Codec(reg, reg.address, reg.address + reg.size, signed, lo, hi)
+        start, stop = reg.address, reg.address + reg.size
+        eeprom = reg.area == "EEPROM"
+        codecs[reg.name] = Codec(reg, start, stop, signed, lo, hi, reg.name, reg.writable, eeprom)
     made = _LAYOUTS[model.name] = Layout(size, tuple(reg_at), codecs)
     return made
 
@@ -251,6 +258,8 @@ class SimServo:
         self.live = 0
         self._overload_for = 0.0
         self._turns = 0.0
+        self._still: tuple[object, ...] | None = None
+        """:meth:`_still_key` when the last :meth:`advance` ended on a fixed point, else None."""
         self.backup: bytes | None = None
         self._live = self._live_registers()
         self._factory_defaults()
@@ -509,7 +518,7 @@ class SimServo:
             if length > 0 and address >= 0 and end <= self._size and (address >= hi or end <= lo):
                 names = self._plain_reads[address, length] = self._live_overlapping(address, length)
         if names is not None:  # plain memory, the usual read (what _targets gives as a range)
-            if names and len(self._fresh) != len(self._live):
+            if names and not self._fresh.issuperset(names):
                 self._publish(names)
             return bytes(self.mem[address : address + length])
         targets = self._targets(address, length)
@@ -565,10 +574,9 @@ class SimServo:
         codec = self._plain.get((address, len(data)))
         if codec is not None:
             # :meth:`check_write` and :meth:`apply` for one whole register, the usual write
-            reg = codec.reg
-            if not reg.writable:
+            if not codec.writable:
                 return Refusal.ACCESS
-            name = reg.name
+            reg, name = codec.reg, codec.name
             signed = codec.signed
             if signed is None:
                 value = codec.decode(data, self.model.byteorder)
@@ -588,7 +596,7 @@ class SimServo:
                 values[name] = value
                 if name in self._derived_from:
                     self._underive()
-            if reg.area == "EEPROM" and self._persist_eeprom():
+            if codec.eeprom and self._persist_eeprom():
                 span = slice(reg.address, reg.address + reg.size)
                 self.image[span] = self.mem[span]
             self._on_write(name, old, value)
@@ -670,6 +678,12 @@ class SimServo:
         if not self.plugged:
             self.t = t
             return
+        if self._still is not None and self._still == self._still_key():
+            # at the fixed point the last call ended on, nothing the steps depend on changed
+            # since: they would leave every value as it is; only the clock moves on
+            self.t = t
+            self._fresh.clear()
+            return
         remaining = t - self.t
         d = self._derived or self._derive()
         velocity_mode = d.velocity_mode  # registers and supply: fixed until t
@@ -686,6 +700,7 @@ class SimServo:
             self.output,
             self.temperature,
         )
+        still = False
         while remaining > 1e-12:
             torque = d.torque
             booted = now >= self.ready_at
@@ -772,6 +787,7 @@ class SimServo:
                 and not f.active
                 and not velocity_mode
             ):
+                still = True
                 break  # a fixed point: the steps left would repeat this one exactly
             now += dt
             remaining -= dt
@@ -783,6 +799,32 @@ class SimServo:
         )
         self.t = t
         self._fresh.clear()
+        # (not at position 0.0: keys compare -0.0 equal to 0.0, and a step copies the sign)
+        self._still = self._still_key() if still and actual != 0.0 else None
+
+    def _still_key(self) -> tuple[object, ...]:
+        """Everything a physics step reads or writes, except the time: equal keys before two
+        steps at a fixed point mean equal steps (:meth:`advance`)."""
+        f = self.follower
+        return (
+            self._derived,
+            self.ready_at,
+            self.held,
+            self.supply_voltage,
+            self.ambient,
+            self.latched,
+            self.live,
+            self._overload_for,
+            self.actual,
+            self.shaft_velocity,
+            self.output,
+            self.temperature,
+            f.pos,
+            f.vel,
+            f.target,
+            f.peak,
+            f.active,
+        )
 
     def _shut_down(self, bits: int) -> None:
         """Error ``bits`` listed in Shutdown / Unloading Condition latch and drop torque."""

@@ -59,9 +59,11 @@ def test_derived_values_always_equal_a_fresh_derivation(model: str) -> None:
 @pytest.mark.parametrize("model", MODELS)
 def test_a_servo_at_rest_at_ambient_costs_one_step_however_long_it_idles(model: str) -> None:
     """Torque off, booted, at the ambient temperature: the first step changes nothing, so the
-    loop ends there; the state is what every further step would have left."""
+    loop ends there; the state is what every further step would have left. Once it knows it is
+    at that fixed point, later calls take no step at all."""
     servo = make_servo(get_model(model), 1)
     servo.advance(1.0)  # booted
+    servo._still = None  # forget that it ended on a fixed point: it must find it again
     resets = 0
     reset = servo.follower.reset
 
@@ -76,6 +78,10 @@ def test_a_servo_at_rest_at_ambient_costs_one_step_however_long_it_idles(model: 
     servo.refresh()
     assert resets == 1
     assert servo.t == 3601.0
+    servo.advance(7201.0)  # known to be at the fixed point: no step
+    servo.refresh()
+    assert resets == 1
+    assert servo.t == 7201.0
     after = (servo.actual, servo.temperature, servo.output, servo.live, bytes(servo.mem))
     assert after[:4] == before[:4]
     tick = servo.model.registers.get("realtime_tick")
@@ -83,6 +89,64 @@ def test_a_servo_at_rest_at_ambient_costs_one_step_however_long_it_idles(model: 
         assert after[4][: tick.address] == before[4][: tick.address]
     else:
         assert after[4] == before[4]
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_skipping_the_steps_at_a_fixed_point_changes_nothing(model: str) -> None:
+    """Two servos get the same seeded mix of goal and torque writes, hands (hold, release, a
+    turn of the shaft), supply, ambient and temperature changes and waits; one always steps
+    (it never knows it is at a fixed point), the other skips what it knows would change
+    nothing. Physics, error bits and control table stay equal after every action."""
+    rng = random.Random(model)
+    table = get_model(model)
+    plain, quick = make_servo(table, 1), make_servo(table, 1)
+    plain._still_key = object  # type: ignore[method-assign]  # a new key each time: never equal
+    torque = table.register(table.roles["torque_enable"])
+    goal = table.register(table.roles["goal_position"])
+    t = 0.0
+    skipped = 0
+    for _ in range(400):
+        t += rng.choice([0.0, 1e-4, 0.004, 0.01, 0.3, 2.0])
+        action = rng.random()
+        for servo in (plain, quick):
+            state = random.Random(action)  # the same choices for both
+            if action < 0.3:
+                value = state.randint(table.position_min, table.position_max)
+                servo.write(goal.address, goal.to_raw(value).to_bytes(goal.size, "little"), t)
+            elif action < 0.4:
+                servo.write(torque.address, bytes((state.choice([0, 1, 1]),)), t)
+            elif action < 0.45:
+                servo.hold(t)
+            elif action < 0.5:
+                servo.release(t)
+            elif action < 0.55:
+                servo.move_by_hand(state.uniform(-50, 50), t)
+            elif action < 0.6:
+                servo.supply_voltage = state.choice([servo.model.nominal_voltage, 3.0, 15.0])
+            elif action < 0.65:
+                servo.ambient = state.choice([25.0, 70.0])
+            elif action < 0.69:
+                servo.temperature = servo.ambient
+            elif action < 0.7:
+                servo.temperature = state.uniform(20.0, 80.0)
+            else:
+                t_wait = t + state.choice([0.001, 0.05, 1.0])
+                if servo is quick and servo._still is not None and servo._still == servo._still_key():
+                    skipped += 1
+                servo.advance(t_wait)
+            servo.refresh()
+        t = max(plain.t, t)
+        for servo in (plain, quick):
+            servo.advance(t)
+            servo.refresh()
+        assert (quick.actual, quick.temperature, quick.output, quick.shaft_velocity) == (
+            plain.actual,
+            plain.temperature,
+            plain.output,
+            plain.shaft_velocity,
+        )
+        assert (quick.live, quick.latched, bytes(quick.mem)) == (plain.live, plain.latched, bytes(plain.mem))
+    assert skipped > 5  # the shortcut was taken, not only the long way
 
 
 @pytest.mark.parametrize("model", MODELS)
