@@ -145,6 +145,7 @@ class SimBus:
         self._last_host_byte = -math.inf
         self._wire_free = 0.0
         self._rx: deque[_Burst] = deque()
+        self._untaken = 0  # bytes in _rx not taken yet
         self._heard: tuple[int, float, float, float, tuple[SimServo, ...], dict[int, SimServo]] | None = None
         self.stats = BusStats()
         now = self.clock.now()
@@ -346,6 +347,7 @@ class SimBus:
                     wire_free = prev
                 sent += burst.size
             self._wire_free = wire_free
+            self._untaken += sent
             stats.servo_bytes += sent
             stats.replies += len(replies)
             return
@@ -368,12 +370,14 @@ class SimBus:
             prev = burst.end
             if prev > self._wire_free:
                 self._wire_free = prev
+            self._untaken += burst.size
             stats.servo_bytes += burst.size
             stats.replies += 1
 
     def _push(self, burst: _Burst) -> None:
         self._rx.append(burst)
         self._wire_free = max(self._wire_free, burst.end)
+        self._untaken += burst.size
         self.stats.servo_bytes += burst.size
 
     # -- what the host receives ---------------------------------------------------------------
@@ -381,6 +385,15 @@ class SimBus:
         """The time at which ``n`` untaken bytes will have arrived (None: they never will)."""
         if n <= 0:
             return -math.inf
+        untaken = self._untaken
+        if n >= untaken:  # all that is on the wire (the host's usual wait), or more
+            last = self._rx[-1] if n == untaken else None
+            if last is None or not last.size:
+                return None if n > untaken else self._arrival_of(n)
+            return last.time_of(last.size - 1)
+        return self._arrival_of(n)
+
+    def _arrival_of(self, n: int) -> float | None:
         left = n
         for b in self._rx:
             have = b.size - b.taken
@@ -414,6 +427,13 @@ class SimBus:
         rx = self._rx
         if not rx:
             return b""
+        untaken = self._untaken
+        if untaken and t >= rx[-1].end and (limit is None or limit >= untaken) and not rx[0].taken:
+            # everything on the wire has arrived and is wanted (the usual take): in one piece
+            out_all = b"".join([b.data for b in rx])
+            rx.clear()
+            self._untaken = 0
+            return out_all
         out = bytearray()
         room = limit  # limit - len(out), or None: no limit
         while rx and (room is None or room > 0):
@@ -426,6 +446,7 @@ class SimBus:
             if want > 0:
                 out += b.data if want == size else b.data[taken : taken + want]  # (taken is 0 then)
                 b.taken = taken = taken + want
+                self._untaken -= want
                 if room is not None:
                     room -= want
             if taken >= size:

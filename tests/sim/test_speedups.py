@@ -226,3 +226,36 @@ def test_the_bus_hears_servos_that_change_id_baud_power_or_plug() -> None:
     assert heard() == fresh() == []
     bus.advance(0.2)
     assert heard() == fresh() == [3, 7]  # ID and baud rate are EEPROM: they survive the power cut
+
+
+def test_taking_everything_at_once_equals_taking_burst_by_burst() -> None:
+    """The bus counts the bytes not yet taken, so the host's usual wait (for all of them) and
+    take (all that arrived) skip the walk over the bursts; both answer as the walk does."""
+    from smhw.sim.devices import Reply
+
+    rng = random.Random(5)
+    bus = sim_bus({1: "xl430-w250"}, baudrate=1_000_000, return_delay=0)
+    t = 0.0
+    for _ in range(300):
+        replies = [
+            Reply(rng.randrange(1, 5), bytes(rng.randrange(256) for _ in range(rng.randrange(1, 20))), delay)
+            for delay in rng.choices([0.0, 0.0, 2e-5, 1e-3], k=rng.randrange(1, 6))
+        ]
+        bus._schedule(replies, t)
+        pending = sum(b.size - b.taken for b in bus._rx)
+        assert bus._untaken == pending
+        for n in range(1, pending + 3):
+            assert bus.arrival_of(n) == bus._arrival_of(n), n
+        when = rng.choice([t, t + 1e-4, bus._rx[-1].end, bus._rx[-1].end + 1.0, bus._rx[0].end])
+        limit = rng.choice([None, None, 1, pending, pending + 5, rng.randrange(1, pending + 1)])
+        expected, room = bytearray(), limit
+        for b in bus._rx:  # what has arrived by ``when``, burst by burst, up to ``limit``
+            want = b.arrived(when) - b.taken
+            if room is not None:
+                want = min(want, room)
+                room -= want
+            expected += b.data[b.taken : b.taken + want]
+            if b.taken + want < b.size:
+                break
+        assert bus.take(when, limit) == bytes(expected)
+        t = max(t, when)
