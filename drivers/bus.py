@@ -89,6 +89,8 @@ class _ReadPlan:
     """(servo, address, length) of each entry: what :meth:`ServoBus._xfer_group_read` is asked."""
     health: list[ServoHealth]
     by_id: dict[int, _ReadEntry]
+    first: list[tuple[int, int, int, Callable[[bytes], int]]]
+    """(servo, offset, end, decoder) of each entry's first register: a one-register read's values."""
 
 
 @dataclass
@@ -442,14 +444,15 @@ class ServoBus(ABC):
                 plan = self._read_plan(self._plan_read(names, ids, result), "+".join(names))
             if plan.entries:
                 raw = self._group_read(plan, plan.label, result)
+                if single:
+                    for servo, off, end, decode in plan.first:
+                        data = raw.get(servo)
+                        if data is not None:
+                            result[servo] = decode(data[off:end])
+                    return result
                 for entry in plan.entries:
                     data = raw.get(entry.id)
-                    if data is None:
-                        continue
-                    if single:
-                        _, off, end, decode = entry.fields[0]
-                        result[entry.id] = decode(data[off:end])
-                    else:
+                    if data is not None:
                         result[entry.id] = {
                             name: decode(data[off:end]) for name, off, end, decode in entry.fields
                         }
@@ -587,6 +590,7 @@ class ServoBus(ABC):
             [(e.id, e.address, e.length) for e in entries],
             [self._health_of(e.id) for e in entries],
             {e.id: e for e in entries},
+            [(e.id, *e.fields[0][1:]) for e in entries],
         )
 
     def _plan_write(self, register: str, ids: tuple[int, ...]) -> _WritePlan:

@@ -22,7 +22,7 @@ from dynamixel_sdk.protocol1_packet_handler import Protocol1PacketHandler
 from smhw.drivers.bus import Fail, Reply, ServoBus, StatusVerdict
 from smhw.drivers.collect import Layout, collect
 from smhw.drivers.errors import BusError, PortError
-from smhw.drivers.fastpath import dxl2_fast_train, dxl2_status_train
+from smhw.drivers.fastpath import dxl2_fast_train, dxl2_instruction, dxl2_status_train
 from smhw.drivers.sdk_fixes import Protocol2Handler, p1_bulk_read_tx
 from smhw.drivers.url import COMMON_OPTIONS, Option, choice_option, int_option
 from smhw.protocol import dxl1, dxl2
@@ -202,7 +202,7 @@ class DynamixelBus(ServoBus):
     def _xfer_sync_write(self, address: int, length: int, items: Sequence[tuple[int, bytes]]) -> None:
         if self._p2():
             params = dxl2.sync_write_params(address, length, items)
-            self.port.send(dxl2.encode_instruction(rd.BROADCAST_ID, rd.INST_SYNC_WRITE, params))
+            self.port.send(dxl2_instruction(rd.BROADCAST_ID, rd.INST_SYNC_WRITE, params))
             return
         param: list[int] = []
         for servo, data in items:

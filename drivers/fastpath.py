@@ -13,10 +13,12 @@ own ``rxPacket`` framing, which sorts out lost, damaged and reordered replies se
 
 from __future__ import annotations
 
+import struct
 from collections.abc import Callable, Sequence
 from functools import cache, partial
 from types import ModuleType
 
+from smhw.protocol import dxl2
 from smhw.protocol.feetech import checksum as feetech_checksum
 from smhw.protocol.fields import ByteOrder, pack_raw, unpack_raw
 from smhw.servos import Register
@@ -34,10 +36,18 @@ def kernels() -> ModuleType:
 
 
 # -- register fields ----------------------------------------------------------------------------------
+_STRUCT_CODES = {(1, "twos"): "b", (1, "unsigned"): "B", (2, "twos"): "h", (2, "unsigned"): "H"}
+_STRUCT_CODES |= {(4, "twos"): "i", (4, "unsigned"): "I"}
+"""struct codes of the fields ``struct`` packs as they are on the wire (size, sign rule)."""
+
+
 def field_encoder(reg: Register, byteorder: ByteOrder) -> Callable[[int], bytes]:
     """A function value -> the field's bytes, the same as ``pack_raw(reg.to_raw(value))`` but one
     C call for little-endian two's-complement and unsigned fields. The caller range-checks first."""
     if byteorder == "little" or reg.size == 1:
+        code = _STRUCT_CODES.get((reg.size, reg.sign))
+        if code is not None:  # struct's pack: a quarter of int.to_bytes's keyword call
+            return struct.Struct("<" + code).pack
         if reg.sign == "twos":
             return partial(int.to_bytes, length=reg.size, byteorder="little", signed=True)
         if reg.sign == "unsigned":
@@ -50,13 +60,37 @@ def field_decoder(reg: Register, byteorder: ByteOrder) -> Callable[[bytes], int]
     """A function field bytes -> value, the same as ``reg.from_raw(unpack_raw(data))``."""
     if byteorder == "little" or reg.size == 1:
         if reg.sign == "twos":
-            return partial(int.from_bytes, byteorder="little", signed=True)
+            return _twos_little
         if reg.sign == "unsigned":
-            return partial(int.from_bytes, byteorder="little")
+            return _unsigned_little
     return lambda data: reg.from_raw(unpack_raw(data, byteorder))
 
 
+def _twos_little(data: bytes) -> int:
+    """A little-endian two's-complement field (a plain function: half the cost of a partial's
+    keyword call)."""
+    return int.from_bytes(data, "little", signed=True)
+
+
+def _unsigned_little(data: bytes) -> int:
+    return int.from_bytes(data, "little")
+
+
 # -- Dynamixel Protocol 2.0 -------------------------------------------------------------------------
+def dxl2_instruction(packet_id: int, instruction: int, params: bytes) -> bytes:
+    """:func:`smhw.protocol.dxl2.encode_instruction`'s bytes, the CRC computed compiled (the cycle's
+    SYNC_WRITE: the codec's CRC is Python, a word at a time). A packet that needs byte stuffing,
+    or that the codec would refuse, is the codec's own."""
+    body = bytes((instruction,)) + params
+    n = len(body) + 2
+    if b"\xff\xff\xfd" in body or n > dxl2.MAX_PACKET_LEN or not 0 <= packet_id <= 0xFF:
+        return dxl2.encode_instruction(packet_id, instruction, params)
+    unframed = dxl2.HEADER + bytes((packet_id, n & 0xFF, n >> 8)) + body
+    k = kernels()
+    crc = k.crc16_of(unframed, 0, len(unframed), 0, k.CRC_TABLE)
+    return unframed + bytes((crc & 0xFF, crc >> 8))
+
+
 def dxl2_status_train(buf: bytes | bytearray, ids: Sequence[int], length: int) -> Replies | None:
     """The replies of a SYNC_READ of ``length`` bytes from ``ids``, if ``buf`` is exactly their
     unstuffed status packets in order with good CRCs; otherwise None."""

@@ -15,6 +15,7 @@ from smhw.drivers.bus import ServoBus
 from smhw.drivers.dynamixel import DynamixelBus
 from smhw.drivers.fastpath import (
     dxl2_fast_train,
+    dxl2_instruction,
     dxl2_status_train,
     feetech_status_train,
     field_decoder,
@@ -95,6 +96,24 @@ def test_dxl2_sync_write_stuffs_like_the_fixed_sdk() -> None:
     got = driver_bytes(DynamixelBus(Capture()), lambda bus: bus._xfer_sync_write(116, 4, items))
     assert got == want
     assert got.count(b"\xff\xff\xfd\xfd") == 2  # both runs stuffed
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    packet_id=st.integers(0, 0xFE),
+    instruction=st.integers(0, 0xFF),
+    params=st.binary(max_size=40) | st.binary(max_size=8).map(lambda b: b + b"\xff\xff\xfd" + b),
+)
+def test_dxl2_instruction_is_the_codecs_packet(packet_id: int, instruction: int, params: bytes) -> None:
+    # the compiled CRC gives the codec's bytes; a body that needs stuffing is the codec's own
+    assert dxl2_instruction(packet_id, instruction, params) == dxl2.encode_instruction(
+        packet_id, instruction, params
+    )
+
+
+def test_dxl2_instruction_refuses_what_the_codec_refuses() -> None:
+    with pytest.raises(dxl2.ProtocolError, match="too long"):
+        dxl2_instruction(0xFE, 0x83, bytes(1100))
 
 
 @settings(max_examples=200, deadline=None)
