@@ -267,12 +267,14 @@ class Dxl2Device:
             if inst in (I2.SYNC_READ, I2.FAST_SYNC_READ):
                 address, length, ids = dxl2.parse_sync_read(params)
                 reads = [(sid, address, length) for sid in ids]
+                lengths = (length,) * len(ids)
             else:
                 reads = dxl2.parse_bulk_read(params)
+                lengths = tuple([length for _, _, length in reads])
         except ProtocolError:
             return []
         if inst in (I2.FAST_SYNC_READ, I2.FAST_BULK_READ):
-            return self._fast_reads(servos, reads, t)
+            return self._fast_reads(servos, reads, lengths, t)
         replies = []
         for sid, address, length in reads:
             s = servos.get(sid)
@@ -286,10 +288,14 @@ class Dxl2Device:
         return replies
 
     def _fast_reads(
-        self, servos: Mapping[int, SimServo], reads: list[tuple[int, int, int]], t: float
+        self,
+        servos: Mapping[int, SimServo],
+        reads: list[tuple[int, int, int]],
+        lengths: tuple[int, ...],
+        t: float,
     ) -> list[Reply]:
-        """One combined status packet; each servo appends its segment with the running CRC."""
-        lengths = tuple(length for _, _, length in reads)
+        """One combined status packet; each servo appends its segment with the running CRC.
+        ``lengths`` are the reads' lengths, in order."""
         head = self._fast_heads.get(lengths)
         if head is None:
             if len(self._fast_heads) >= 256:  # keep the memory bounded whatever the host asks

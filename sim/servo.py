@@ -258,6 +258,9 @@ class SimServo:
         self.live = 0
         self._overload_for = 0.0
         self._turns = 0.0
+        self._bounds: tuple[Derived | None, float, float, float] = (None, math.nan, 0.0, 0.0)
+        """The derived values and supply voltage of the last profile's bounds, and the bounds
+        (:meth:`XServo._plan`)."""
         self._still: tuple[object, ...] | None = None
         """:meth:`_still_key` when the last :meth:`advance` ended on a fixed point, else None."""
         self.backup: bytes | None = None
@@ -601,6 +604,8 @@ class SimServo:
                 self.image[span] = self.mem[span]
             self._on_write(name, old, value)
             self._fresh.clear()
+            if value != old:  # the state changed, most likely: no fixed point to compare with
+                self._still = None
             return None
         checked = self.check_write(address, data)
         if isinstance(checked, Refusal):
@@ -1112,9 +1117,18 @@ class XServo(SimServo):
 
     def _plan(self, goal: int) -> None:
         """A new profile from the present trajectory point to ``goal`` (a Goal Position write)."""
-        f = self.follower
         d = self._derived or self._derive()
         target = (goal - d.homing - self._turns) * d.direction
+        bounds = self._bounds
+        if bounds[0] is not d or bounds[1] != self.supply_voltage or d.drive_mode & 0x04:
+            # (a time-based profile's bounds depend on the distance: worked out every time)
+            bounds = self._bounds = (d, self.supply_voltage, *self._profile_bounds(d, target))
+        self.follower.plan(target, bounds[2], bounds[3])
+
+    def _profile_bounds(self, d: Derived, target: float) -> tuple[float, float]:
+        """The profile's top speed and acceleration (ticks/s, ticks/s²) for a move to ``target``:
+        the registers' profile within the motor's limits at the present supply."""
+        f = self.follower
         pv, pa = d.profile_velocity, d.profile_acceleration
         voltage, speed = self._top_speed_at
         if voltage != self.supply_voltage:
@@ -1135,8 +1149,8 @@ class XServo(SimServo):
             vmax = d.profile_vmax if pv else top
             amax = d.profile_amax
         top_acceleration = speed / FULL_SPEED_TIME
-        # f.plan(target, min(vmax, top), min(amax, top_acceleration)), written out
-        f.plan(target, top if top < vmax else vmax, top_acceleration if top_acceleration < amax else amax)
+        # (min(vmax, top), min(amax, top_acceleration)), written out
+        return top if top < vmax else vmax, top_acceleration if top_acceleration < amax else amax
 
     def _velocity_mode(self) -> bool:
         return self.get("operating_mode") in (VELOCITY_MODE, 0, 16)

@@ -328,11 +328,13 @@ def parse_sync_write(params: bytes) -> tuple[int, int, list[tuple[int, bytes]]]:
     """SYNC_WRITE: (address, length, [(id, data)])."""
     _need(params, 4, "SYNC_WRITE")
     address, length = parse_read(params[:4])
-    rest = params[4:]
+    rest = bytes(params[4:])
     step = length + 1
     if length == 0 or len(rest) % step:
         raise ProtocolError(f"SYNC_WRITE: {len(rest)} bytes after the head is not a multiple of {step}")
-    return address, length, [(rest[i], bytes(rest[i + 1 : i + step])) for i in range(0, len(rest), step)]
+    # the IDs are every step-th byte; each one's data the length bytes after it
+    data = [rest[i : i + length] for i in range(1, len(rest), step)]
+    return address, length, list(zip(rest[::step], data, strict=True))
 
 
 def bulk_read_params(items: Iterable[tuple[int, int, int]]) -> bytes:

@@ -259,3 +259,17 @@ def test_taking_everything_at_once_equals_taking_burst_by_burst() -> None:
                 break
         assert bus.take(when, limit) == bytes(expected)
         t = max(t, when)
+
+
+def test_a_goal_planned_after_the_supply_sags_keeps_to_the_slower_top_speed() -> None:
+    """The profile's bounds are kept while the derived values and the supply stay; a supply
+    change alone (no register written) gives new ones."""
+    servo = make_servo(get_model("xm430-w350"), 1)
+    goal = servo.reg("goal_position")
+    servo.write(servo.reg("torque_enable").address, b"\x01", 0.0)
+    servo.write(goal.address, (3000).to_bytes(4, "little"), 0.01)
+    fast = servo.follower.peak  # Profile Velocity 0: the motor's top speed or Velocity Limit
+    servo.supply_voltage = servo.model.nominal_voltage / 2
+    assert servo.top_speed < fast
+    servo.write(goal.address, (1000).to_bytes(4, "little"), 3.0)  # the first move is over
+    assert servo.follower.peak <= servo.top_speed
