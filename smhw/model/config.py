@@ -408,7 +408,18 @@ def _parent_first(file: TomlFile, chains: dict[str, Chain]) -> tuple[Chain, ...]
     return tuple(out)
 
 
+PUPPET_TABLES = ("buses", "servos", "calibration", "runtime")
+"""The top-level tables a puppet config adds to the body's (``smhw.runtime.config.PuppetSpec``;
+tests/model/test_puppet_body.py keeps the two in step)."""
+
+
 def load_body(path: str | Path) -> Body:
     """Read a body config (docs/model.md), a file or a bundled config's name (``"human"``); errors
-    name file, line and key."""
-    return build_body(load(resolve_config(path)))
+    name file, line and key. A puppet config gives its body: its puppet tables are left to
+    :func:`smhw.runtime.load_puppet`, so ``smhw generate --config signer`` runs the model the
+    puppet would."""
+    file = load(resolve_config(path))
+    if "buses" in file.data or "servos" in file.data:
+        body_part = {k: v for k, v in file.data.items() if k not in PUPPET_TABLES}
+        return build_body(file, file.validate(BodySpec, body_part))
+    return build_body(file)
