@@ -258,6 +258,10 @@ class Session:
         """Only for the end points of ramp poses (the model does not run during ramps)."""
         self._drives = (self.jmap.coupling.T != 0.0).astype(float)
         """joints x servos: 1 where the servo drives the joint."""
+        self._joint_servo: NDArray[np.intp] | None = None
+        """The servo of each joint when no joint has two (the config's rule; 0 for virtual joints)."""
+        if not (self._drives.sum(axis=1) > 1).any():
+            self._joint_servo = np.argmax(self._drives, axis=1)
         self._rest = self.controller.y.copy()
         self._names = {
             link.name: (
@@ -278,6 +282,11 @@ class Session:
         }
         """Per bus and slot, the run read in place of Present Position when the slot is folded."""
         self._live = {link.name: self._live_on(link) for link in self._links}
+        self._some_failed = False
+        self._every = np.concatenate(
+            [np.zeros(0, np.intp), *(self._live[lk.name].index for lk in self._links)]
+        )
+        """Every bus's servos, in link order (the order :meth:`_take_reads` lists their ticks)."""
         self._slow_checks = {link.name: self._slow_checks_of(link) for link in self._links}
         self._fold_now: dict[str, int] = {}
         """The slot each bus folds into this cycle's position read."""
@@ -632,7 +641,8 @@ class Session:
                 self.phase = "done"
         elapsed = self.ticker.last_period if math.isfinite(self.ticker.last_period) else self.dt
         self._track(self.phase == "show")
-        goals = self.limiter(self.jmap.ticks(angles), max(elapsed, self.dt), self.active)
+        active = self.active if self._some_failed else None  # None: every servo, in short
+        goals = self.limiter(self.jmap.ticks(angles), max(elapsed, self.dt), active)
         self._prev_goal_angles = self.jmap.angles(goals.astype(float))
         goal_list = goals.tolist()
         writes = self.lockstep.run(lambda link: self._write(link, goal_list))
@@ -649,7 +659,7 @@ class Session:
         if self.recorder is None or self.recording_error is not None:
             return
         measured = self.jmap.joints_from_servos(q_cmd, self._measured, self.fresh)
-        measured = np.where(self.jmap.driven & self._joint_fresh(), measured, np.nan)
+        measured = np.where(self._joint_fresh(), measured, np.nan)
         if not hook_values and self.hooks:
             hook_values = [math.nan] * sum(len(h.columns) for h in self.hooks)
         try:
@@ -676,7 +686,7 @@ class Session:
         values: list[float] = []
         if self.hooks:
             assert q_meas is not None
-            shown = np.where(self.jmap.driven & self._joint_fresh(), q_meas, np.nan)
+            shown = np.where(self._joint_fresh(), q_meas, np.nan)
             info = CycleInfo(t, self.ticker.k, ctl, shown, self)
             for h in self.hooks:
                 out = list(h(info))
@@ -861,6 +871,9 @@ class Session:
         self.fresh[:] = False
         self.age += k - self._k_read  # cycles skipped by an overrun count as time without news
         self._k_read = k
+        whole: list[NDArray[np.intp]] = []
+        """Buses whose every servo still in the show answered without an alarm: filed at once."""
+        ticks: list[int] = []
         for link, out in zip(self._links, reads, strict=True):
             value = out.value
             if out.error is not None:
@@ -869,16 +882,22 @@ class Session:
             assert value is not None
             live = self._live[link.name]
             if not value.alarms and len(value.positions) == len(live.ids):
-                # every servo still in the show answered, none flagged an alarm: all at once
-                self.ticks[live.index] = [value.positions[sid] for sid in live.ids]
-                self.fresh[live.index] = True
-                self.age[live.index] = 0
+                whole.append(live.index)
+                ticks += [value.positions[sid] for sid in live.ids]
                 for i, _ in live.pairs:
                     wd.last_ok[i] = k
             else:
                 self._take_positions(link, value, k)
             if value.slow is not None:
                 self._take_slow(link, value.slow)
+        if whole:
+            if len(whole) == len(self._links) and not self._some_failed:
+                index = self._every  # the usual cycle: every servo answered
+            else:
+                index = whole[0] if len(whole) == 1 else np.concatenate(whole)
+            self.ticks[index] = ticks
+            self.fresh[index] = True
+            self.age[index] = 0
 
     def _take_positions(self, link: Link, value: _Read, k: int) -> None:
         """Servo by servo: some did not answer, or flagged an alarm."""
@@ -943,6 +962,7 @@ class Session:
         if event is None:
             return
         self.active[i] = False
+        self._some_failed = True
         for link in self._links:
             if i in link.servos:
                 self._live[link.name] = self._live_on(link)
@@ -960,7 +980,11 @@ class Session:
         np.maximum(self.worst, err, out=self.worst)
 
     def _joint_fresh(self) -> BOOL:
-        out: BOOL = self._drives @ self.fresh.astype(float) > 0
+        """Driven joints whose servo was read this cycle."""
+        if self._joint_servo is not None:
+            one: BOOL = self.jmap.driven & self.fresh[self._joint_servo]
+            return one
+        out: BOOL = self.jmap.driven & (self._drives @ self.fresh.astype(float) > 0)
         return out
 
     def _clip(self, q: F64) -> F64:
