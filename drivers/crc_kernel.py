@@ -1,5 +1,5 @@
 """Compiled checks for the control cycle's reply trains (numba): the Protocol 2.0 CRC over every
-reply of a group read.
+reply of a group read (and over the SYNC_WRITE each cycle sends, :func:`crc16_of`).
 
 Why compiled: the CRC is a loop over every byte, about 75 ns a byte in Python; a 6-servo SYNC_READ
 answer is 90 bytes. Compiled, checking the whole train costs about half a microsecond. Imported on

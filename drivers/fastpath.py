@@ -1,11 +1,13 @@
-"""The control cycle's hot path: reply trains checked in one pass, and register fields encoded in
-one call, instead of the vendor SDKs' per-byte list code.
+"""The control cycle's hot path: reply trains checked in one pass, register fields encoded in one
+call, and the Protocol 2.0 SYNC_WRITE framed with a compiled CRC, instead of the vendor SDKs'
+per-byte list code (and smhw.protocol's Python CRC).
 
 Why: at 1 Mbps a 6-servo cycle leaves the host about 150 µs between the last reply and the next
 request before the loop falls below 90 % of the wire's bound, and the SDKs spend most of that
 building lists and summing checksums byte by byte. The drivers build the cycle's requests with
 smhw.protocol's codecs, whose bytes are the SDKs' (tests/drivers/test_fastpath.py compares them,
-byte stuffing included). A reply train is accepted only when it is precisely what a healthy bus
+byte stuffing included); :func:`dxl2_instruction` gives the codec's bytes, and leaves any packet
+that needs byte stuffing to the codec. A reply train is accepted only when it is precisely what a healthy bus
 sends — every reply present, in request order, its header, length, instruction and checksum
 right, nothing left over; anything else returns None and the driver hands the bytes to the SDK's
 own ``rxPacket`` framing, which sorts out lost, damaged and reordered replies servo by servo.
