@@ -675,10 +675,10 @@ class Session:
 
     def _show_step(self, t: float) -> list[float]:
         ctl = self.controller
-        usable = self.active & (self.age < self.spec.watchdog.missed_cycles)
         observed = self._observed
         q_meas: F64 | None = None
         if observed or self.hooks:
+            usable = self.active & (self.age < self.spec.watchdog.missed_cycles)
             q_meas = self.jmap.joints_from_servos(ctl.y, self._measured, usable)
         for c in observed:
             assert q_meas is not None
@@ -976,7 +976,8 @@ class Session:
     def _track(self, in_show: bool) -> None:
         if not in_show or self._prev_goal_angles is None:
             return
-        err = np.where(self.fresh & self.active, np.abs(self._measured - self._prev_goal_angles), 0.0)
+        read = self.fresh & self.active if self._some_failed else self.fresh
+        err = np.where(read, np.abs(self._measured - self._prev_goal_angles), 0.0)
         np.maximum(self.worst, err, out=self.worst)
 
     def _joint_fresh(self) -> BOOL:
