@@ -132,6 +132,10 @@ class ClampCounts:
         return int(self.range.sum() + self.velocity.sum())
 
 
+STEP_CACHE = 16
+"""How many cycle lengths' velocity limits the limiter keeps."""
+
+
 class GoalLimiter:
     """Turns wanted goals (ticks) into goals safe to write, remembering what was written last."""
 
@@ -140,9 +144,9 @@ class GoalLimiter:
         self.last = np.zeros(len(jmap), dtype=np.int64)
         """The goal last written to each servo (ticks)."""
         self.counts = ClampCounts.zeros(len(jmap))
-        self._step_dt = math.nan
-        self._step = self._neg_step = np.zeros(len(jmap), dtype=np.int64)
-        """The last cycle length's velocity limit (ticks per cycle), and its negative."""
+        self._steps: dict[float, tuple[I64, I64]] = {}
+        """Velocity limit (ticks per cycle) and its negative, by cycle length: the measured cycle
+        length takes a few values a last bit apart, over and over."""
 
     def reset(self, ticks: I64 | F64) -> I64:
         """Start from the present positions; returns the first goals (pulled into the safe range)."""
@@ -157,12 +161,14 @@ class GoalLimiter:
         wanted = np.rint(want).astype(np.int64)
         # np.clip(x, lo, hi) is minimum(maximum(x, lo), hi); the ufuncs skip its Python wrapper
         in_range = np.minimum(np.maximum(wanted, jm.lo), jm.hi)
-        if dt != self._step_dt:  # the cycle length is almost always the same as the last one's
-            self._step = np.maximum(1, np.floor(jm.max_ticks_per_s * dt)).astype(np.int64)
-            self._neg_step = -self._step
-            self._step_dt = dt
+        steps = self._steps.get(dt)
+        if steps is None:
+            step = np.maximum(1, np.floor(jm.max_ticks_per_s * dt)).astype(np.int64)
+            if len(self._steps) >= STEP_CACHE:
+                self._steps.clear()
+            steps = self._steps[dt] = (-step, step)
         move = in_range - self.last
-        limited = np.minimum(np.maximum(move, self._neg_step), self._step)
+        limited = np.minimum(np.maximum(move, steps[0]), steps[1])
         goal = np.minimum(np.maximum(self.last + limited, jm.lo), jm.hi)
         if active is not None:
             goal = np.where(active, goal, self.last)
