@@ -169,7 +169,7 @@ def save(cal: Calibration, path: str | Path) -> Path:
         "# Ticks are Present Position readings (homing offset applied); angles in rad.\n"
         + tomli_w.dumps(data)
     )
-    return atomic_write_text(path, text)
+    return atomic_write_text(path, text, make_parents=True)
 
 
 def require_servos(cal: Calibration, expected: dict[str, tuple[str, int, str]], source: str | Path) -> None:

@@ -2,27 +2,85 @@
 
 from __future__ import annotations
 
+import io
 import os
+import stat
 import tempfile
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from smhw.errors import ConfigError
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 
-def atomic_write_text(path: str | Path, text: str) -> Path:
-    """Write ``text`` to ``path`` atomically: a temporary file beside it, fsync, then rename.
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def check_output(path: str | Path) -> Path:
+    """An output file's directory must exist: a typo in an output path is an error naming it."""
+    target = Path(path)
+    if not target.parent.is_dir():
+        raise ConfigError(f"its directory {target.parent} does not exist", file=target)
+    return target
+
+
+def atomic_write_text(path: str | Path, text: str, *, make_parents: bool = False) -> Path:
+    """Write ``text`` (UTF-8) to ``path`` atomically (:func:`atomic_write_bytes`)."""
+    return atomic_write_bytes(path, text.encode("utf-8"), make_parents=make_parents)
+
+
+def save_figure(fig: Figure, path: str | Path, **savefig: Any) -> Path:
+    """A matplotlib figure to ``path`` (format from the suffix), atomically like any output: a
+    missing directory or a refusal is an error naming the file, not a traceback."""
+    buf = io.BytesIO()
+    fmt = Path(path).suffix.lstrip(".").lower() or "png"
+    try:
+        fig.savefig(buf, format=fmt, **savefig)
+    except ValueError as exc:  # matplotlib: "Format 'x' is not supported"
+        raise ConfigError(f"cannot draw it: {exc}", file=Path(path)) from None
+    return atomic_write_bytes(path, buf.getvalue())
+
+
+def atomic_write_bytes(path: str | Path, data: bytes, *, make_parents: bool = False) -> Path:
+    """Write ``data`` to ``path`` atomically: a temporary file beside it, fsync, then rename.
 
     A crash or an error mid-write leaves the previous file intact and no temporary file behind.
-    The parent directory is created if needed.
+    The file gets the mode of the file it replaces, else the usual one for a new file (0666 less
+    the umask), not the temporary file's 0600. A missing directory is an error (a typo in an
+    output path must not create a tree) unless ``make_parents`` (the calibration's own
+    directory); so is any OS refusal, named with the file.
     """
     target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    if make_parents:
+        try:
+            target.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise ConfigError(f"cannot create its directory: {exc.strerror or exc}", file=target) from None
+    else:
+        check_output(target)
     try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
+        mode = stat.S_IMODE(target.stat().st_mode)
+    except OSError:
+        mode = 0o666 & ~_umask()
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    except OSError as exc:
+        raise ConfigError(f"cannot write here: {exc.strerror or exc}", file=target) from None
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            os.fchmod(fh.fileno(), mode)
+            fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, target)
-    except BaseException:
+    except BaseException as exc:
         Path(tmp).unlink(missing_ok=True)
+        if isinstance(exc, OSError):
+            raise ConfigError(f"cannot write it: {exc.strerror or exc}", file=target) from None
         raise
     return target

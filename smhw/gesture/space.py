@@ -17,6 +17,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from smhw.errors import ConfigError
 from smhw.gesture import vocabulary as V
 from smhw.gesture.errors import Span
 from smhw.gesture.handshapes import HandGeometry
@@ -76,7 +77,7 @@ class HandSide:
     def orientation(self, palm: F64, fingers: F64) -> F64:
         """Rotation of the arm's end frame that puts the palm and fingers along ``palm``, ``fingers``."""
         if self.palm_local is None:
-            raise ValueError(f"{self.arm} has no hand chain: palm orientation is undefined")
+            raise ConfigError(f"{self.arm} has no hand chain: palm orientation is undefined")
         world = _frame(fingers, palm)
         local = _frame(self.fingers_local, self.palm_local)
         out: F64 = world @ local.T
@@ -117,7 +118,10 @@ class SigningSpace:
                 continue
             self.sides[side] = _hand_side(body, side)
         if not self.sides:
-            raise ValueError(f"body {body.name!r} has no right_arm or left_arm chain with an end point")
+            raise ConfigError(
+                f"body {body.name!r} has no right_arm or left_arm chain with an end point, so it cannot "
+                "sign; gestures need arms named like the human model's (e.g. --config signer or human)"
+            )
         first = next(iter(self.sides.values()))
         self.arm_length = _arm_length(body.chain(first.arm))
         self.stature = self.arm_length / ARM_FRACTION
@@ -131,7 +135,7 @@ class SigningSpace:
             msg = f"body {self.body.name!r} has no {side}_arm chain"
             if span is not None:
                 raise span.error(msg, "use the other hand, or a body config with both arms")
-            raise ValueError(msg)
+            raise ConfigError(msg)
         return self.sides[side]
 
     def ipsi(self, side: Side) -> F64:

@@ -141,6 +141,8 @@ def run(args: argparse.Namespace) -> int:
     if args.plot and analyses:
         gait.plot(analyses, args.plot, title=f"{compiled.name} on {body.name}")
         print(f"wrote {args.plot}")
+    elif args.plot:
+        _no_plot(args.plot, "no whole gait cycle to draw (walk more --steps)")
     return 0 if result.finished else 1
 
 
@@ -225,4 +227,12 @@ def _on_bus(
             if analyses:
                 gait.plot(analyses, args.plot, title=f"{compiled.name} on {puppet.name}")
                 print(f"wrote {args.plot}")
+            else:
+                _no_plot(args.plot, "no whole gait cycle to draw (walk more --steps)")
+    elif args.plot:
+        _no_plot(args.plot, "on a bus the plot is drawn from the recording: add --record OUT.csv")
     return 0 if hook.executor.done else 1
+
+
+def _no_plot(path: str, why: str) -> None:
+    print(f"smhw walk: {path} not written: {why}", file=sys.stderr)

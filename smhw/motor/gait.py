@@ -24,6 +24,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import PchipInterpolator
 
+from smhw.fileio import save_figure
+
 F64 = NDArray[np.float64]
 JOINTS = ("hip", "knee", "ankle")
 MODEL_JOINTS = {"hip": "hip_flex", "knee": "knee_flex", "ankle": "ankle_flex"}
@@ -245,6 +247,6 @@ def plot(analyses: Sequence[GaitAnalysis], path: str | Path, title: str = "") ->
         fig.suptitle(title)
     fig.tight_layout()
     out = Path(path)
-    fig.savefig(out, dpi=110)
+    save_figure(fig, out, dpi=110)
     plt.close(fig)
     return out

@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from smhw import motorlaws
+from smhw.fileio import save_figure
 from smhw.gesture.library import compile_score
 from smhw.validation.base import StudyContext, StudyResult
 from smhw.viz.mpl import pyplot
@@ -93,6 +94,6 @@ def _figure(ctx: StudyContext, sep: tuple[np.ndarray, np.ndarray], cat: tuple[np
     axes[1].set_xlabel("time from stroke start (s)")
     fig.tight_layout()
     name = "concatenation.png"
-    fig.savefig(ctx.figure_path(name))
+    save_figure(fig, ctx.figure_path(name))
     plt.close(fig)
     return name

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from smhw import motorlaws
+from smhw.fileio import save_figure
 from smhw.validation.base import StudyContext, StudyResult, in_band, point_to_point, reach_start
 from smhw.validation.metrics import fitts_fit, settle_time, shannon_id
 from smhw.viz.mpl import pyplot
@@ -89,6 +90,6 @@ def _figure(ctx: StudyContext, conditions: list[dict[str, float]], b: float, a: 
     ax.legend(fontsize=8, loc="upper left")
     fig.tight_layout()
     name = "fitts.png"
-    fig.savefig(ctx.figure_path(name))
+    save_figure(fig, ctx.figure_path(name))
     plt.close(fig)
     return name

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from smhw import motorlaws
+from smhw.fileio import save_figure
 from smhw.validation.base import StudyContext, StudyResult, in_band, point_to_point, reach_start
 from smhw.validation.fitts import DIRECTION
 from smhw.validation.metrics import isochrony_exponent
@@ -69,6 +70,6 @@ def _figure(ctx: StudyContext, conditions: list[dict[str, float]], slope: float,
     ax.legend(fontsize=8)
     fig.tight_layout()
     name = "isochrony.png"
-    fig.savefig(ctx.figure_path(name))
+    save_figure(fig, ctx.figure_path(name))
     plt.close(fig)
     return name

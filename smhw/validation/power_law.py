@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from smhw.fileio import save_figure
 from smhw.gesture.vocabulary import STYLES
 from smhw.model.targets import Blend, Target
 from smhw.validation.base import F64, StudyContext, StudyResult, in_band, summary
@@ -157,6 +158,6 @@ def _figure(ctx: StudyContext, examples: dict[str, tuple[np.ndarray, np.ndarray]
         row[2].set_title("V / R^(1/3) along the path")
     fig.tight_layout()
     name = "power_law.png"
-    fig.savefig(ctx.figure_path(name))
+    save_figure(fig, ctx.figure_path(name))
     plt.close(fig)
     return name

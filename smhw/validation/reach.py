@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from smhw import motorlaws
+from smhw.fileio import save_figure
 from smhw.validation.base import (
     StudyContext,
     StudyResult,
@@ -135,6 +136,6 @@ def _figure(ctx: StudyContext, profiles: list[tuple[np.ndarray, np.ndarray]]) ->
     ax.legend(loc="upper right")
     fig.tight_layout()
     name = "reach_profiles.png"
-    fig.savefig(ctx.figure_path(name))
+    save_figure(fig, ctx.figure_path(name))
     plt.close(fig)
     return name

@@ -48,7 +48,11 @@ def run_validation(
             raise ConfigError(f"unknown studies {unknown}; there are {', '.join(names)}", key="--study")
         chosen = [s for s in STUDIES if s.name in only]
     out_dir = Path(out)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        reason = exc.strerror or exc
+        raise ConfigError(f"cannot create the output directory: {reason}", file=out_dir) from None
     config = resolve_config(config)
     body = load_body(config)
     ctx = StudyContext(body, out_dir, str(config), figures)

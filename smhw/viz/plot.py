@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from smhw import motorlaws
+from smhw.fileio import save_figure
 from smhw.viz.mpl import pyplot
 from smhw.viz.recording import Recording, read_recording
 
@@ -84,7 +85,7 @@ def plot_recording(
         fig.suptitle(title)
     fig.tight_layout()
     path = Path(out)
-    fig.savefig(path)
+    save_figure(fig, path)
     plt.close(fig)
     return path
 

@@ -14,6 +14,7 @@ from typing import Any, Literal
 import numpy as np
 
 from smhw.errors import ConfigError
+from smhw.fileio import check_output, save_figure
 from smhw.gesture.compiler import Score
 from smhw.gesture.library import compile_score
 from smhw.gesture.space import SigningSpace
@@ -121,6 +122,7 @@ def preview(
             f"cannot write {kind or 'a file without suffix'}: use .gif (animation) or .png (key frames)",
             key="-o",
         )
+    check_output(path)  # before the work, not after it
     score = compile_score(sources, body, dominant=dominant, search_path=search_path)
     frames_per_second = max(1, round(fps))
     rate = float(frames_per_second) if kind == ".gif" else 200.0
@@ -144,7 +146,7 @@ def _strip(body: Body, space: SigningSpace, rec: Recording, score: Score, path: 
         draw(ax, skeleton(body, poses_at(body, rec, i), space))
         _setup(ax, limits, f"{caption}\nt = {rec.t[i]:.2f} s")
     fig.tight_layout()
-    fig.savefig(path)
+    save_figure(fig, path)
     plt.close(fig)
 
 
@@ -171,5 +173,8 @@ def _animate(body: Body, space: SigningSpace, rec: Recording, path: Path, fps: i
         return [*lines, *trails]
 
     anim = FuncAnimation(fig, update, frames=len(rec.t), blit=False)
-    anim.save(str(path), writer=PillowWriter(fps=fps))
+    try:
+        anim.save(str(path), writer=PillowWriter(fps=fps))
+    except OSError as exc:
+        raise ConfigError(f"cannot write it: {exc.strerror or exc}", file=Path(path)) from None
     plt.close(fig)

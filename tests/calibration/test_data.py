@@ -116,7 +116,7 @@ def test_failed_write_keeps_previous(tmp_path: Path, monkeypatch: pytest.MonkeyP
         raise OSError("disk full")
 
     monkeypatch.setattr(os, "replace", boom)
-    with pytest.raises(OSError):
+    with pytest.raises(ConfigError, match=r"c\.toml: cannot write it: disk full"):
         save(_cal().with_servo("elbow", ServoCalibration.default("main", 4, "xl430-w250")), path)
     assert path.read_text() == before
     assert not list(tmp_path.glob("*.tmp"))

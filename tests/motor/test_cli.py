@@ -84,3 +84,10 @@ def test_program_errors_name_the_file(tmp_path: Path, capsys: pytest.CaptureFixt
 def test_human_is_not_a_puppet_for_the_bus(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["walk", str(HUMAN), "--bus", "sim"]) == 2
     assert "not a puppet" in capsys.readouterr().err
+
+
+def test_a_plot_with_nothing_to_draw_says_so(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    plot = tmp_path / "gait.png"
+    assert main(["walk", "human", "--steps", "1", "--plot", str(plot)]) == 0
+    assert f"{plot} not written: no whole gait cycle to draw" in capsys.readouterr().err
+    assert not plot.exists()

@@ -97,3 +97,40 @@ def test_preview_refuses_an_unknown_picture_type(tmp_path: Path, capsys: pytest.
         == 2
     )
     assert "use .gif (animation) or .png (key frames)" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["plot", "{rec}", "-o", "{out}"],
+        ["preview", str(LEXICON / "yes.gesture"), "--config", "human", "-o", "{out}"],
+        ["preview", str(LEXICON / "yes.gesture"), "--config", "human", "-o", "{gif}"],
+        ["compile", str(LEXICON / "yes.gesture"), "-o", "{toml}"],
+        ["validate", "--config", "human", "--study", "fitts", "-o", "/proc/smhw-out"],
+    ],
+)
+def test_an_output_that_cannot_be_written_is_one_line_naming_it(
+    command: list[str], recording: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A typo in an output path neither makes directories nor ends in a traceback."""
+    missing = tmp_path / "typo"
+    fill = {
+        "rec": str(recording),
+        "out": f"{missing}/a.png",
+        "gif": f"{missing}/a.gif",
+        "toml": f"{missing}/a.toml",
+    }
+    args = [a.format(**fill) for a in command]
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"smhw {command[0]}: error: ")
+    assert "does not exist" in err[0] or "cannot create the output directory" in err[0]
+    assert not missing.exists()
+
+
+def test_a_body_that_cannot_sign_is_named(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    assert (
+        main(["compile", str(LEXICON / "yes.gesture"), "--config", "so101", "-o", str(tmp_path / "a.toml")])
+        == 2
+    )
+    assert "body 'so101' has no right_arm or left_arm chain" in capsys.readouterr().err
