@@ -112,6 +112,10 @@ class _WritePlan:
     """(address, size) when the register is at the same place on every servo: one SYNC_WRITE."""
     eeprom: bool
     after: bool
+    ids: list[int]
+    bounds: list[tuple[int, int]]
+    """(lo, hi) of each entry."""
+    encoders: list[Callable[[int], bytes]]
 
 
 def supported_bauds(family: str, protocols: Iterable[str] | None = None) -> list[int]:
@@ -511,13 +515,13 @@ class ServoBus(ABC):
             plan = self._write_plans.get((register, ids))
             if plan is None:
                 plan = self._plan_write(register, ids)
-            items: list[tuple[int, bytes]] = []
-            for entry, value in zip(plan.entries, values.values(), strict=True):  # both in ``ids`` order
-                if type(value) is not int:
-                    value = self._as_int(entry.id, register, value)
-                if value < entry.lo or value > entry.hi:
-                    self._check_range(entry.id, entry.register, value, entry.lo, entry.hi)
-                items.append((entry.id, entry.encode(value)))
+            wanted = list(values.values())  # in ``ids`` order, as the plan's entries
+            for value, (lo, hi) in zip(wanted, plan.bounds, strict=True):
+                if type(value) is not int or value < lo or value > hi:
+                    items = self._checked_items(plan, register, wanted)
+                    break
+            else:  # every value an int within its bounds, in short: encoded in one pass
+                items = list(zip(plan.ids, map(operator.call, plan.encoders, wanted), strict=True))
             if plan.eeprom:
                 for entry in plan.entries:
                     self._check_torque_off(entry.id, self._models[entry.id], entry.register)
@@ -532,6 +536,17 @@ class ServoBus(ABC):
             if plan.after:
                 for entry in plan.entries:
                     self._after_write(entry.id, self._models[entry.id], entry.register, int(values[entry.id]))
+
+    def _checked_items(self, plan: _WritePlan, register: str, values: list[Any]) -> list[tuple[int, bytes]]:
+        """Each value made an int and range-checked (the first bad one raises), then encoded."""
+        items = []
+        for entry, value in zip(plan.entries, values, strict=True):
+            if type(value) is not int:
+                value = self._as_int(entry.id, register, value)
+            if value < entry.lo or value > entry.hi:
+                self._check_range(entry.id, entry.register, value, entry.lo, entry.hi)
+            items.append((entry.id, entry.encode(value)))
+        return items
 
     def _target_ids(self, servos: Iterable[int] | None) -> tuple[int, ...]:
         if servos is None:
@@ -608,6 +623,9 @@ class ServoBus(ABC):
             next(iter(layouts)) if len(layouts) == 1 else None,
             plan[0].register.area == "EEPROM",
             plan[0].after,
+            [e.id for e in plan],
+            [(e.lo, e.hi) for e in plan],
+            [e.encode for e in plan],
         )
         self._write_plans[(register, ids)] = out
         return out

@@ -101,12 +101,10 @@ def dxl2_status_train(buf: bytes | bytearray, ids: Sequence[int], length: int) -
     if not k.dxl2_train_ok(data, bytes(ids), length, k.CRC_TABLE):
         return None
     size = 11 + length
-    out: Replies = {}
-    pos = 0
-    for servo in ids:
-        out[servo] = (data[pos + 9 : pos + size - 2], data[pos + 8])
-        pos += size
-    return out
+    return {
+        servo: (data[pos + 9 : pos + size - 2], data[pos + 8])
+        for servo, pos in zip(ids, range(0, size * len(ids), size), strict=True)
+    }
 
 
 def dxl2_fast_train(buf: bytes | bytearray, ids: Sequence[int], length: int) -> Replies | None:
@@ -118,12 +116,10 @@ def dxl2_fast_train(buf: bytes | bytearray, ids: Sequence[int], length: int) -> 
     if not k.dxl2_fast_train_ok(data, bytes(ids), length, k.CRC_TABLE):
         return None
     seg = length + 4
-    out: Replies = {}
-    pos = 8
-    for servo in ids:
-        out[servo] = (data[pos + 2 : pos + 2 + length], data[pos])
-        pos += seg
-    return out
+    return {
+        servo: (data[pos + 2 : pos + 2 + length], data[pos])
+        for servo, pos in zip(ids, range(8, 8 + seg * len(ids), seg), strict=True)
+    }
 
 
 # -- Feetech SCS/STS ----------------------------------------------------------------------------------
