@@ -102,6 +102,52 @@ def resolve_config(arg: str | Path) -> Path:
     raise ConfigError(f"file not found; {hint}", file=path)
 
 
+def referenced(config: Path, ref: str) -> Path | None:
+    """The file a config refers to (``base = "human.toml"``, ``urdf = "so101.urdf"``): beside the
+    config if it is there, else the bundled file of that bare name (so a bundled config copied
+    alone still finds what it builds on); None if neither exists."""
+    beside = (config.parent / ref).resolve()
+    if beside.exists():
+        return beside
+    if Path(ref).parent == Path("."):
+        try:
+            shipped = root() / ref
+        except ConfigError:
+            return None
+        if shipped.is_file():
+            return shipped.resolve()
+    return None
+
+
+def not_found(path: str | Path, what: str = "file") -> ConfigError:
+    """ "file not found" for ``path``, with a hint when smhw ships a file of that name.
+
+    The docs' paths (``configs/gestures/hello.gesture``, ``configs/programs/step.world.toml``)
+    exist only in a checkout; for a pip user the error says where the installed copy is.
+    """
+    p = Path(path)
+    message = f"{what} not found"
+    try:
+        base = root()
+    except ConfigError:
+        return ConfigError(message, file=p)
+    parts = p.parts[1:] if p.is_absolute() else p.parts
+    for k in range(len(parts)):
+        rel = Path(*parts[k:])
+        shipped = base / rel
+        if shipped.is_file():
+            if shipped.parent == bundled_lexicon() and p.parent != Path("."):
+                hint = f"smhw ships it in its gesture lexicon: give just {rel.name}"
+            else:
+                hint = f"smhw ships a copy at {shipped.resolve()} (`smhw configs export DIR` copies them all)"
+            return ConfigError(f"{message}; {hint}", file=p)
+    gesture = bundled_lexicon() / f"{p.name}.gesture"
+    if not p.suffix and gesture.is_file():
+        hint = f"the lexicon has a gesture of that name: give {p.name}.gesture"
+        return ConfigError(f"{message}; {hint}", file=p)
+    return ConfigError(message, file=p)
+
+
 def export(dest: str | Path, *, force: bool = False) -> list[Path]:
     """Copy every bundled file (configs, gesture lexicon, motor programs) under ``dest``.
 

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Generic, Literal, Protocol, TypeVar
 
+from smhw.bundled import not_found
 from smhw.errors import ConfigError
 
 
@@ -33,7 +34,7 @@ class Source:
         try:
             return cls(str(p), p.read_text(encoding="utf-8"))
         except FileNotFoundError:
-            raise ConfigError("file not found", file=p) from None
+            raise not_found(p) from None
         except IsADirectoryError:
             raise ConfigError(f"is a directory, expected {expected}", file=p) from None
         except UnicodeDecodeError as exc:

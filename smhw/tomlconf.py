@@ -16,6 +16,7 @@ from typing import Any, TypeVar
 
 from pydantic import BaseModel, ValidationError
 
+from smhw.bundled import not_found
 from smhw.errors import ConfigError
 
 KeyPath = Sequence[str | int]
@@ -152,7 +153,7 @@ def load(path: str | Path) -> TomlFile:
     try:
         text = p.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise ConfigError("file not found", file=p) from None
+        raise not_found(p) from None
     except IsADirectoryError:
         raise ConfigError("is a directory, expected a TOML file", file=p) from None
     except UnicodeDecodeError as exc:

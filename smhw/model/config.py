@@ -17,7 +17,7 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from smhw.bundled import resolve_config
+from smhw.bundled import referenced, resolve_config
 from smhw.model import kinematics
 from smhw.model.chains import Body, Chain, Joint
 from smhw.model.params import LoopParams
@@ -288,7 +288,11 @@ def build_body(file: TomlFile, spec: BodySpec | None = None, *, stature: float |
     chains: dict[str, Chain] = {}
     base_layers: dict[str, list[tuple[TomlFile, KeyPath, dict[str, Any]]]] = {}
     if spec.base is not None:
-        base_path = (file.path.parent / spec.base).resolve()
+        base_path = referenced(file.path, spec.base)
+        if base_path is None:
+            raise file.error(
+                ("base",), f"{spec.base} not found (looked beside this file, in {file.path.parent.resolve()})"
+            )
         base_file = load(base_path)
         base_spec = base_file.validate(BodySpec)
         base_body = build_body(base_file, base_spec, stature=height if spec.stature is not None else None)

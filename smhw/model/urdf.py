@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from smhw.bundled import not_found, referenced
 from smhw.errors import ConfigError
 from smhw.model.chains import Joint
 from smhw.model.rotations import rpy_matrix, transform
@@ -37,7 +38,7 @@ def _parse(path: Path) -> _Element:
     try:
         data = path.read_bytes()
     except FileNotFoundError:
-        raise ConfigError("URDF file not found", file=path) from None
+        raise not_found(path, "URDF file") from None
     parser = xml.parsers.expat.ParserCreate()
     stack: list[_Element] = []
     root: list[_Element] = []
@@ -140,7 +141,10 @@ def chain_from_urdf(
     from smhw.model.config import ChainSpec
 
     assert isinstance(spec, ChainSpec) and spec.urdf and spec.base_link and spec.tip_link
-    path = (file.path.parent / spec.urdf).resolve()
+    path = referenced(file.path, spec.urdf)
+    if path is None:
+        here = file.path.parent.resolve()
+        raise file.error((*where, "urdf"), f"{spec.urdf} not found (looked beside this file, in {here})")
     joints_by_child = read_joints(path)
     path_joints: list[_UJoint] = []
     link = spec.tip_link

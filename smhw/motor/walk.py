@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smhw.bundled import resolve_config
+from smhw.bundled import root as bundled_root
 from smhw.errors import ConfigError
 from smhw.model.chains import Body
 from smhw.model.controller import Controller
@@ -45,8 +46,11 @@ PROGRAM_NAME = "walk.smp"
 
 
 def default_program(config: str | Path) -> Path:
-    """``programs/walk.smp`` beside ``config`` (``configs/programs/walk.smp`` for ``configs/human.toml``)."""
+    """``programs/walk.smp`` beside ``config`` (``configs/programs/walk.smp`` for ``configs/human.toml``),
+    else the one that ships with smhw (a config copied on its own)."""
     path = resolve_config(config).resolve().parent / "programs" / PROGRAM_NAME
+    if not path.exists():
+        path = bundled_root() / "programs" / PROGRAM_NAME
     if not path.exists():
         raise ConfigError(f"no walk program at {path}; give one with --program FILE", key="--program")
     return path

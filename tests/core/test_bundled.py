@@ -92,3 +92,52 @@ def test_a_bare_gesture_name_comes_from_the_bundled_lexicon(
     assert main(["compile", "mine.gesture", "-o", "b.toml"]) == 0
     assert "[[target]]" in (tmp_path / "a.toml").read_text()
     assert (tmp_path / "b.toml").stat().st_size > (tmp_path / "a.toml").stat().st_size
+
+
+def test_a_missing_file_that_smhw_ships_says_where_it_is(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The docs' configs/... paths, outside a checkout."""
+    monkeypatch.chdir(tmp_path)
+    assert main(["compile", "configs/gestures/hello.gesture"]) == 2
+    lexicon_hint = "file not found; smhw ships it in its gesture lexicon: give just hello.gesture"
+    assert lexicon_hint in capsys.readouterr().err
+    assert main(["walk", "human", "--world", "configs/programs/step.world.toml"]) == 2
+    world = (root() / "programs" / "step.world.toml").resolve()
+    assert f"file not found; smhw ships a copy at {world}" in capsys.readouterr().err
+    assert main(["play", "hello", "--config", "signer", "--bus", "sim"]) == 2
+    assert "hello: file not found; the lexicon has a gesture of that name: give hello.gesture" in (
+        capsys.readouterr().err
+    )
+    assert main(["compile", "nothere.gesture"]) == 2
+    assert capsys.readouterr().err.strip() == "smhw compile: error: nothere.gesture: file not found"
+
+
+def test_a_bundled_config_copied_alone_still_finds_what_it_builds_on(tmp_path: Path) -> None:
+    """signer.toml has base = "human.toml", so101.toml urdf = "so101.urdf": beside it, else bundled."""
+    for name in ("signer", "so101"):
+        (tmp_path / f"{name}.toml").write_bytes(bundled()[name].path.read_bytes())
+        assert repr(load_puppet(tmp_path / f"{name}.toml").body) == repr(load_puppet(name).body)
+    text = (tmp_path / "signer.toml").read_text()
+    (tmp_path / "signer.toml").write_text(text.replace('base = "human.toml"', 'base = "mine/human.toml"'))
+    line = text.splitlines().index('base = "human.toml"') + 1
+    with pytest.raises(ConfigError) as err:
+        load_puppet(tmp_path / "signer.toml")
+    where = f"{tmp_path / 'signer.toml'}:{line}: base"
+    assert str(err.value) == f"{where}: mine/human.toml not found (looked beside this file, in {tmp_path})"
+    # one beside it wins over the bundled one
+    (tmp_path / "signer.toml").write_text(text)
+    (tmp_path / "human.toml").write_text(
+        bundled()["human"].path.read_text().replace("stature = 1.75", "stature = 1.5")
+    )
+    assert repr(load_puppet(tmp_path / "signer.toml").body) != repr(load_puppet("signer").body)
+
+
+def test_a_body_copied_alone_walks_with_the_bundled_program(tmp_path: Path) -> None:
+    from smhw.motor.walk import default_program
+
+    (tmp_path / "human.toml").write_bytes(bundled()["human"].path.read_bytes())
+    assert default_program(tmp_path / "human.toml") == root() / "programs" / "walk.smp"
+    (tmp_path / "programs").mkdir()
+    (tmp_path / "programs" / "walk.smp").write_text("# mine\n")
+    assert default_program(tmp_path / "human.toml") == tmp_path / "programs" / "walk.smp"
