@@ -215,6 +215,7 @@ def _eeprom(args: argparse.Namespace, path: Path, on_sim: bool, err: Console, ou
 
     from smhw.calibration.eeprom import apply, compare
     from smhw.calibration.problems import CalibrationError
+    from smhw.calibration.puppet import load_uncalibrated
     from smhw.runtime.buses import BusTarget, open_links, simulated_buses
     from smhw.runtime.checks import check_identity
     from smhw.runtime.cli import bus_targets
@@ -226,7 +227,11 @@ def _eeprom(args: argparse.Namespace, path: Path, on_sim: bool, err: Console, ou
         )
     puppet = load_puppet(args.config, calibration=path)
     targets = bus_targets(puppet, args.bus)
-    buses: dict[str, BusTarget] = dict(simulated_buses(puppet)) if targets is None else targets
+    # --bus sim: factory-new servos (the in-process simulator is built afresh for each command, and
+    # a simulated calibrated puppet would already match), so --check shows what --apply writes
+    buses: dict[str, BusTarget] = (
+        dict(simulated_buses(load_uncalibrated(args.config))) if targets is None else targets
+    )
     links = open_links(puppet, buses)
     try:
         check_identity(puppet, links)

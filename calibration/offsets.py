@@ -60,6 +60,14 @@ class Encoder:
             return 0
         return value if abs(value) <= self.offset_limit else 0
 
+    def shaft_reading(self, present: float, value: int) -> float:
+        """The shaft's own reading (within one turn, as at power-on) that shows as Present Position
+        ``present`` while the offset register holds ``value``: what a simulated servo is built
+        with to stand where a calibrated one reads ``present``."""
+        if self.kind == "clamped":
+            return present
+        return (present - self.offset_sign * self.effective_offset(value)) % self.turn
+
 
 def encoder_of(model: ServoModel, operating_mode: int | None = None) -> Encoder:
     """The :class:`Encoder` of ``model`` in ``operating_mode`` (Dynamixel X: register 11).

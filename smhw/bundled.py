@@ -39,9 +39,12 @@ def root() -> Path:
     Found through ``smhw`` itself: a data directory without ``__init__.py`` is a namespace
     package, whose ``resources.files`` is not one directory."""
     path = Path(str(resources.files("smhw"))) / PACKAGE.split(".")[1]
-    if not path.is_dir():
-        raise ConfigError(f"smhw is installed without its configs ({path} is missing); reinstall it")
-    return path
+    if path.is_dir():
+        return path
+    source = Path(__file__).resolve().parents[1] / "configs"  # the source tree imported directly
+    if source.is_dir() and (source.parent / "pyproject.toml").is_file():
+        return source
+    raise ConfigError(f"smhw is installed without its configs ({path} is missing); reinstall it")
 
 
 def bundled_lexicon() -> Path:

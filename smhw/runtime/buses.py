@@ -76,23 +76,28 @@ def simulated_buses(
     """In-process simulated buses built from the puppet's servo map (``--bus sim``).
 
     Servos are configured as a set-up puppet has them (the config's baud rate, Return Delay Time
-    0) and start at ``start_angles`` (servo name -> servo angle, rad; default: the body's rest
-    pose). ``faults`` is a fault SPEC for every bus, or one per bus name.
+    0; a calibrated puppet's homing offsets and position limits in EEPROM, as ``smhw calibrate``
+    leaves them) and start at ``start_angles`` (servo name -> servo angle, rad; default: the
+    body's rest pose). ``faults`` is a fault SPEC for every bus, or one per bus name.
     """
+    from smhw.calibration.eeprom import expected_registers
+    from smhw.calibration.offsets import encoder_of
+
     out: dict[str, SimBus] = {}
     for bus_name, spec in puppet.buses.items():
         members = puppet.on_bus(bus_name)
         servos = []
         for s in members:
             angle = (start_angles or {}).get(s.name, rest_angle(puppet, s))
-            servos.append(
-                SimServoSpec(
-                    s.id,
-                    s.model,
-                    position_ticks=_inside(s, s.calibration.ticks(angle)),
-                    registers={s.model.roles["return_delay_time"]: 0},
-                )
-            )
+            ticks = _inside(s, s.calibration.ticks(angle))  # the Present Position to start at
+            registers = {s.model.roles["return_delay_time"]: 0}
+            if puppet.calibrated:
+                registers |= expected_registers(s.model, s.calibration)
+                mode = s.model.registers.get("operating_mode")  # Dynamixel X: 3, position control
+                encoder = encoder_of(s.model, mode.default if mode is not None else None)
+                offset = s.model.role("homing_offset")
+                ticks = encoder.shaft_reading(ticks, registers.get(offset.name, 0) if offset else 0)
+            servos.append(SimServoSpec(s.id, s.model, position_ticks=ticks, registers=registers))
         spec_faults = faults.get(bus_name, "") if isinstance(faults, Mapping) else (faults or "")
         sim_spec = SimBusSpec(servos, baud=spec.baud, faults=spec_faults, seed=seed)
         out[bus_name] = build_bus(sim_spec, clock=SimClock(), name=bus_name)

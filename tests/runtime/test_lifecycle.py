@@ -213,7 +213,7 @@ def test_a_homing_offset_that_disagrees_with_the_calibration_file_stops_the_star
     shoulder = cal.servos["shoulder"].model_copy(update={"homing_offset": 100})
     path = save(cal.with_servo("shoulder", shoulder), tmp_path / "cal.toml")
     p = load_puppet(ARM, calibration=path)
-    sims, _goals = sims_for(p)
+    sims, _goals = sims_for(arm)  # servos set up before the file changed: their EEPROM offset is 0
     with pytest.raises(StartupError) as info:
         run_show(p, reach, sims)
     assert (
