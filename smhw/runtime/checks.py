@@ -32,15 +32,25 @@ class Finding:
     message: str
 
     def __str__(self) -> str:
-        return f"{self.servo}: {self.message}" if self.servo else self.message
+        if not self.servo or self.message.startswith(self.servo):  # it names the servo already
+            return self.message
+        return f"{self.servo}: {self.message}"
 
 
 class StartupError(SmhwError):
-    """The puppet cannot start; nothing was enabled. ``findings`` lists every problem found."""
+    """The puppet cannot start; nothing was enabled. ``findings`` lists every problem found.
+
+    The errors (what stopped the start) come first; warnings found on the way follow under a
+    line of their own, so a long list does not hide the one thing to fix."""
 
     def __init__(self, summary: str, findings: Sequence[Finding]) -> None:
         self.findings = tuple(findings)
-        lines = [summary, *(f"  - {f}" for f in self.findings)]
+        errors = [f for f in self.findings if f.level == "error"]
+        warnings = [f for f in self.findings if f.level != "error"]
+        lines = [summary, *(f"  - {f}" for f in errors or warnings)]
+        if errors and warnings:
+            lines.append(f"  warnings ({len(warnings)}; they alone would not stop the start):")
+            lines += [f"  - {f}" for f in warnings]
         super().__init__("\n".join(lines))
 
 

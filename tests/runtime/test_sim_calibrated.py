@@ -47,3 +47,26 @@ def test_a_calibrated_puppet_plays_on_the_simulator(name: str, tmp_path: Path) -
         measured = column(header, rows, f"{chain}.{joint}.measured")[0]
         want = rest_angle(puppet, s) if len(s.joints) == 1 else measured
         assert math.isclose(measured, want, abs_tol=1.5 * s.calibration.rad_per_tick), s.name
+
+
+def test_a_refused_start_lists_its_errors_before_its_warnings(tmp_path: Path) -> None:
+    from smhw.runtime.checks import StartupError
+
+    from .conftest import ARM
+
+    arm = load_puppet(ARM)
+    sims = simulated_buses(arm)  # set up before the file below was written
+    cal = Calibration(puppet="testarm", servos={s.name: s.calibration for s in arm.servos})
+    elbow = cal.servos["elbow"].model_copy(update={"range_min": cal.servos["elbow"].range_min + 10})
+    wrist = cal.servos["wrist"].model_copy(update={"homing_offset": 100})
+    changed = cal.with_servo("elbow", elbow).with_servo("wrist", wrist)
+    puppet = load_puppet(ARM, calibration=save(changed, tmp_path / "cal.toml"))
+    with pytest.raises(StartupError) as info:
+        run_show(puppet, [], sims, duration=0.1)
+    lines = str(info.value).splitlines()
+    assert lines[0].endswith("start-up checks failed; no torque was enabled:")
+    assert lines[1].startswith("  - wrist (arm.")  # the servo named once, at the start
+    assert "EEPROM homing_offset is 0, the calibration says 100" in lines[1]
+    assert lines[2] == "  warnings (1; they alone would not stop the start):"
+    assert lines[3].startswith("  - elbow (arm.") and "min_position_limit" in lines[3]
+    assert len(lines) == 4
