@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import re
 import tomllib
-from collections.abc import Sequence
+import types
+import typing
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TypeVar
@@ -18,6 +20,7 @@ from pydantic import BaseModel, ValidationError
 
 from smhw.bundled import not_found
 from smhw.errors import ConfigError
+from smhw.textsource import suggest
 
 KeyPath = Sequence[str | int]
 M = TypeVar("M", bound=BaseModel)
@@ -86,14 +89,19 @@ class TomlFile:
         try:
             return model.model_validate(self.data if data is None else data)
         except ValidationError as exc:
-            raise self._from_validation(exc, keyprefix) from None
+            raise self._from_validation(exc, keyprefix, model) from None
 
-    def _from_validation(self, exc: ValidationError, keyprefix: KeyPath) -> ConfigError:
+    def _from_validation(self, exc: ValidationError, keyprefix: KeyPath, model: type) -> ConfigError:
         problems = []
         first: tuple[KeyPath, str] | None = None
         for err in exc.errors():
-            loc = [*keyprefix, *[p for p in err["loc"] if not _is_union_tag(p)]]
+            own = [p for p in err["loc"] if not _is_union_tag(p)]
+            loc = [*keyprefix, *own]
             msg = _describe(err)
+            if err.get("type") == "extra_forbidden" and own and isinstance(own[-1], str):
+                allowed = _keys_at(model, own[:-1])
+                if allowed:
+                    msg = f"unknown key; {suggest(own[-1], allowed, 'the keys allowed here')}"
             if first is None:
                 first = (loc, msg)
             line = self.line_of(loc)
@@ -105,6 +113,46 @@ class TomlFile:
         combined = self.error(first[0], first[1])
         combined.args = ("\n".join(problems),)
         return combined
+
+
+def _keys_at(model: Any, path: Sequence[object]) -> list[str]:
+    """The keys the pydantic ``model`` allows at ``path`` (field names, or aliases), found by
+    following its annotations through tables, lists and unions; [] when they cannot be told."""
+    kinds = [model]
+    for part in path:
+        nxt: list[Any] = []
+        for kind in _members(kinds):
+            origin = typing.get_origin(kind)
+            if isinstance(kind, type) and issubclass(kind, BaseModel) and isinstance(part, str):
+                field = next((f for n, f in kind.model_fields.items() if part in (n, f.alias)), None)
+                if field is not None:
+                    nxt.append(field.annotation)
+            elif origin in (dict, Mapping) and isinstance(part, str):
+                nxt.append(typing.get_args(kind)[1])
+            elif origin in (list, tuple, Sequence) and isinstance(part, int):
+                nxt.extend(typing.get_args(kind)[:1])
+        kinds = nxt
+    keys: list[str] = []
+    for kind in _members(kinds):
+        if isinstance(kind, type) and issubclass(kind, BaseModel):
+            keys += [f.alias or n for n, f in kind.model_fields.items()]
+    return keys
+
+
+def _members(kinds: Sequence[Any]) -> list[Any]:
+    """The types of ``kinds`` with unions, Optional and Annotated opened up."""
+    out: list[Any] = []
+    todo = list(kinds)
+    while todo:
+        kind = todo.pop(0)
+        origin = typing.get_origin(kind)
+        if origin is typing.Annotated:
+            todo.insert(0, typing.get_args(kind)[0])
+        elif origin in (typing.Union, types.UnionType):
+            todo[:0] = list(typing.get_args(kind))
+        else:
+            out.append(kind)
+    return out
 
 
 def _is_union_tag(part: object) -> bool:

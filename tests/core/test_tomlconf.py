@@ -70,3 +70,32 @@ def test_syntax_error_has_line_and_column() -> None:
 def test_missing_file(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="file not found"):
         load(tmp_path / "nope.toml")
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "message"),
+    [
+        ("[runtime.watchdog]\n", "[runtime.watchdog]\nmissed_cycle = 5\n", "did you mean 'missed_cycles'?"),
+        ("[servos.r_elbow]\n", "[servos.r_elbow]\nmodle = 1\n", "did you mean 'model'?"),
+        ("[runtime]\n", "[runtime]\nzzz = 1\n", "the keys allowed here are: "),
+    ],
+)
+def test_an_unknown_key_gets_the_closest_allowed_ones(
+    tmp_path: Path, old: str, new: str, message: str
+) -> None:
+    """Through tables of tables (servos.NAME) and optional sub-tables, as the puppet loader sees them."""
+    from smhw.bundled import bundled
+    from smhw.runtime import load_puppet
+
+    text = bundled()["signer"].path.read_text()
+    assert old in text
+    bad = tmp_path / "signer.toml"
+    bad.write_text(text.replace(old, new, 1))
+    (tmp_path / "human.toml").write_text(bundled()["human"].path.read_text())
+    with pytest.raises(ConfigError) as err:
+        load_puppet(bad)
+    line = text.index(old)
+    assert f"unknown key; {message}" in str(err.value)
+    assert str(err.value).startswith(f"{bad}:{text[:line].count(chr(10)) + 2}: ")
+    if message.startswith("the keys"):
+        assert "rate" in str(err.value) and "slow_every" in str(err.value)
