@@ -71,9 +71,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def bus_targets(puppet: Puppet, args: Sequence[str]) -> dict[str, BusTarget] | None:
     """The buses ``--bus`` names: None for ``sim``, else bus name -> URL."""
-    if list(args) == ["sim"]:
+    from smhw.drivers.url import BusUrlError, parse_bus_url
+
+    if [a.lower() for a in args] == ["sim"]:
         return None
-    if "sim" in args:
+    if any(a.lower() == "sim" or a.lower().endswith("=sim") for a in args):
         raise ConfigError("--bus sim stands alone: it simulates every bus of the puppet", key="--bus")
     named: dict[str, str] = {}
     plain: list[str] = []
@@ -92,6 +94,11 @@ def bus_targets(puppet: Puppet, args: Sequence[str]) -> dict[str, BusTarget] | N
             named[head] = text[len(head) + 1 :]
         else:
             plain.append(text)
+    for text in [*plain, *named.values()]:  # a typo is named as such, not as a bus left without a URL
+        try:
+            parse_bus_url(text)
+        except BusUrlError as exc:
+            raise ConfigError(str(exc), key="--bus") from None
     free = [b for b in puppet.buses if b not in named]
     if len(plain) > len(free):
         if not free:
@@ -105,11 +112,18 @@ def bus_targets(puppet: Puppet, args: Sequence[str]) -> dict[str, BusTarget] | N
             key="--bus",
         )
     out: dict[str, BusTarget] = {}
+    from_args: list[str] = []
     for name in puppet.buses:
-        url = named.get(name) or (plain.pop(0) if name in free and plain else None) or puppet.buses[name].url
+        url = named.get(name) or (plain.pop(0) if name in free and plain else None)
+        if url is not None:
+            from_args.append(name)
+        url = url or puppet.buses[name].url
         if url is None:
+            given = f"; --bus covered only {', '.join(from_args)}" if from_args else ""
             raise ConfigError(
-                f"no URL for bus {name!r}: give --bus sim, --bus {name}=URL or url in [buses.{name}]",
+                f"no URL for bus {name!r} (the puppet has {len(puppet.buses)}: {', '.join(puppet.buses)}"
+                f"{given}): give --bus sim, one --bus URL per bus in that order, --bus {name}=URL, or a "
+                f"url in [buses.{name}]",
                 key="--bus",
             )
         out[name] = url

@@ -102,8 +102,15 @@ def test_bus_urls_are_given_in_order_or_by_name(tmp_path: Path) -> None:
         "aux": "feetech:///dev/ttyACM1",  # in config order
         "main": "dynamixel:///dev/ttyUSB0",
     }
-    with pytest.raises(ConfigError, match="no URL for bus 'main'"):
+    with pytest.raises(
+        ConfigError, match=r"no URL for bus 'main' \(the puppet has 2: aux, main; --bus covered only aux\)"
+    ):
         bus_targets(puppet, ["feetech:///dev/ttyACM1"])
+    with pytest.raises(ConfigError, match="bus URL 'bogus' has no scheme"):  # not "no URL for bus 'main'"
+        bus_targets(puppet, ["bogus"])
+    assert bus_targets(puppet, ["SIM"]) is None
+    with pytest.raises(ConfigError, match="--bus sim stands alone"):
+        bus_targets(puppet, ["main=sim"])
     got = bus_targets(puppet, ["main=dynamixel:///dev/ttyUSB0"])
     assert got == {"aux": "feetech:///dev/ttyACM0", "main": "dynamixel:///dev/ttyUSB0"}
     with pytest.raises(ConfigError, match="no bus 'left'"):
