@@ -156,8 +156,16 @@ class GoalLimiter:
         return first
 
     def __call__(self, want: F64, dt: float, active: BOOL | None = None) -> I64:
-        """Safe goals for one cycle ``dt`` s after the last; servos not ``active`` keep their last goal."""
+        """Safe goals for one cycle ``dt`` s after the last; servos not ``active`` keep their last goal.
+
+        A goal that is not a number (NaN, inf: a model gone wrong) keeps the last goal too, and
+        counts as a range clamp; cast to ticks it would be INT64_MIN and walk the joint to its low
+        limit."""
         jm = self.jmap
+        finite = np.isfinite(want)
+        if not finite.all():
+            want = np.where(finite, want, self.last)
+            self.counts.range += ~finite if active is None else ~finite & active
         wanted = np.rint(want).astype(np.int64)
         # np.clip(x, lo, hi) is minimum(maximum(x, lo), hi); the ufuncs skip its Python wrapper
         in_range = np.minimum(np.maximum(wanted, jm.lo), jm.hi)

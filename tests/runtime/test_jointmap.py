@@ -116,6 +116,19 @@ def test_clamps_are_counted_and_inactive_servos_keep_their_goal(arm_map: tuple[P
     assert lim.counts.velocity[1] == 0
 
 
+def test_a_goal_that_is_not_a_number_holds_the_last_one(arm_map: tuple[Puppet, JointMap]) -> None:
+    """NaN cast to ticks is INT64_MIN: clamped, it would walk the servo to its low limit."""
+    _, jm = arm_map
+    lim = GoalLimiter(jm)
+    lim.reset(np.array([2048.0, 1900.0, 2048.0, 2100.0]))
+    g = lim(np.array([np.nan, 1900.0, np.inf, 2101.0]), 0.01)
+    assert g.tolist() == [2048, 1900, 2048, 2101]
+    assert lim.counts.range.tolist() == [1, 0, 1, 0] and lim.counts.velocity.sum() == 0
+    g = lim(np.array([-np.inf, np.nan, 2049.0, 2101.0]), 0.01, active=np.array([True, False, True, True]))
+    assert g.tolist() == [2048, 1900, 2049, 2101]
+    assert lim.counts.range.tolist() == [2, 0, 1, 0]  # the inactive servo is not counted
+
+
 def test_minimum_jerk_starts_and_ends_at_rest() -> None:
     assert minimum_jerk(0.0) == 0.0 and minimum_jerk(1.0) == 1.0 and minimum_jerk(0.5) == 0.5
     h = 1e-6
