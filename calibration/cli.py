@@ -53,7 +53,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--non-interactive", action="store_true", help="run the steps of --steps FILE instead of asking"
     )
-    p.add_argument("--steps", metavar="FILE", help="steps script for --non-interactive (docs/calibration.md)")
+    p.add_argument(
+        "--steps",
+        metavar="FILE",
+        help="steps script for --non-interactive (docs/calibration.md); so101 or koch: the bundled "
+        "scripts for the simulator",
+    )
     p.add_argument(
         "--overwrite",
         action="store_true",

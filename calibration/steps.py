@@ -40,6 +40,7 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from smhw.bundled import resolve_steps
 from smhw.calibration.flow import PHASES, Calibrator, Reading
 from smhw.calibration.puppet import reference_angle
 from smhw.errors import ConfigError
@@ -109,8 +110,9 @@ class Steps:
 
 
 def load_steps(path: str | Path, puppet: Puppet) -> Steps:
-    """Read a steps file and check it against the puppet (servo names, step order)."""
-    file = load(path)
+    """Read a steps file (or a bundled script's name, ``so101``) and check it against the puppet
+    (servo names, step order)."""
+    file = load(resolve_steps(path))
     spec = file.validate(StepsFile)
     names = {s.name for s in puppet.servos}
     sim = spec.sim or SimSetup()

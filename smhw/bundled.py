@@ -105,6 +105,17 @@ def resolve_config(arg: str | Path) -> Path:
     raise ConfigError(f"file not found; {hint}", file=path)
 
 
+def resolve_steps(arg: str | Path) -> Path:
+    """A calibration steps script: an existing path as given, else a bundled script's name
+    (``so101``: ``configs/steps/so101.toml``, a scripted hand for that puppet on the simulator)."""
+    path = Path(arg)
+    if path.exists() or path.parent != Path("."):
+        return path
+    name = path.name[: -len(".toml")] if path.name.endswith(".toml") else path.name
+    shipped = root() / "steps" / f"{name}.toml"
+    return shipped.resolve() if shipped.is_file() else path
+
+
 def referenced(config: Path, ref: str) -> Path | None:
     """The file a config refers to (``base = "human.toml"``, ``urdf = "so101.urdf"``): beside the
     config if it is there, else the bundled file of that bare name (so a bundled config copied

@@ -60,7 +60,7 @@ def test_export_copies_everything_and_never_overwrites_unasked(tmp_path: Path) -
     assert (dest / "gestures" / "hello.gesture").read_bytes() == hello.read_bytes()
     edited = dest / "signer.toml"
     edited.write_text("# edited\n")
-    with pytest.raises(ConfigError, match="would overwrite 38 file"):
+    with pytest.raises(ConfigError, match=f"would overwrite {len(sources)} file"):
         export(dest)
     assert edited.read_text() == "# edited\n"  # refused before anything was copied
     export(dest, force=True)
