@@ -23,6 +23,7 @@ COMMANDS: dict[str, str] = {
     "generate": "smhw.model.cli",
     "compile": "smhw.gesture.cli",
     "play": "smhw.runtime.cli",
+    "release": "smhw.runtime.cli",
     "validate": "smhw.validation.cli",
     "plot": "smhw.viz.cli",
     "preview": "smhw.viz.cli",

@@ -68,6 +68,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
+    r = sub.add_parser(
+        "release",
+        help='turn torque off on every servo of a puppet (one left holding by stop = "hold")',
+        description="Open the puppet's buses and turn torque off on every servo (broadcast, then each "
+        "mapped servo until it acknowledges). The joints go limp: support the puppet first.",
+    )
+    r.add_argument("config", metavar="CONFIG", help="puppet config: a file, or a bundled name (smhw configs)")
+    r.add_argument("--bus", action="append", default=[], metavar="URL|NAME=URL", help="as for smhw play")
+    r.add_argument("--yes", action="store_true", help="do not ask first")
+    r.set_defaults(func=run_release)
+
 
 def bus_targets(puppet: Puppet, args: Sequence[str]) -> dict[str, BusTarget] | None:
     """The buses ``--bus`` names: None for ``sim``, else bus name -> URL."""
@@ -153,6 +164,39 @@ def _quiet_console(**kwargs: object) -> Console:
             self.quiet = True
 
     return QuietOnClose(**kwargs)  # type: ignore[arg-type]
+
+
+def run_release(args: argparse.Namespace) -> int:
+    """``smhw release``: torque off everywhere, without a show; exit 1 if a servo did not acknowledge."""
+    import sys
+
+    from smhw.calibration.puppet import load_uncalibrated
+    from smhw.runtime.session import Session
+
+    puppet = load_uncalibrated(args.config)  # a broken calibration must not keep torque on
+    targets = bus_targets(puppet, args.bus)
+    if targets is None:
+        raise ConfigError("nothing to release on --bus sim: it exists only for one command", key="--bus")
+    if not args.yes:
+        print(
+            f"Turn torque off on the {len(puppet.servos)} servos of {puppet.name}? The joints go limp: "
+            "support the puppet. [y/N] ",
+            end="",
+            flush=True,
+        )
+        if sys.stdin.readline().strip().lower() not in ("y", "yes"):
+            print("Nothing was changed.")
+            return EXIT_FAULT
+    session = Session(puppet, targets)
+    try:
+        left = session.release()
+    finally:
+        session.close()
+    if left:
+        print(f"torque off not acknowledged by: {', '.join(left)}", file=sys.stderr)
+        return EXIT_FAULT
+    print(f"{puppet.name}: torque off on all {len(puppet.servos)} servos")
+    return 0
 
 
 def run(args: argparse.Namespace) -> int:

@@ -753,6 +753,22 @@ class Session:
         self.phase = "done"
         self._torque_off_all(self._links)
 
+    def release(self) -> list[str]:
+        """Torque off on every bus, with no show (``smhw release``: a puppet left holding by
+        ``stop = "hold"``); returns the servos that did not acknowledge it.
+
+        Each mapped servo is pinged first: the bus acknowledges torque-off per servo only for the
+        servos it has identified (a show's start-up does that), the broadcast reaches the rest."""
+        silent: list[str] = []
+        for link in self._links:
+            for s in self.puppet.on_bus(link.name):
+                try:
+                    link.bus.ping(s.id)
+                except BusError:
+                    silent.append(s.name)
+        self._torque_off_all(self._links)
+        return [s.name for s in self.puppet.servos if s.name in {*silent, *self._torque_left}]
+
     def _torque_off_all(self, links: Sequence[Link]) -> None:
         """Torque off on every bus (broadcast, then each servo acknowledged); keep trying the servos
         that do not answer for a short while (they may be rebooting), then report them."""
