@@ -172,12 +172,21 @@ def save(cal: Calibration, path: str | Path) -> Path:
     return atomic_write_text(path, text, make_parents=True)
 
 
-def require_servos(cal: Calibration, expected: dict[str, tuple[str, int, str]], source: str | Path) -> None:
-    """Check that a calibration covers the puppet's servos (name -> (bus, id, model)) as configured.
+def require_servos(
+    cal: Calibration, expected: dict[str, tuple[str, int, str]], source: str | Path, puppet: str | None = None
+) -> None:
+    """Check that a calibration is of ``puppet`` (its config's name; None: not checked) and covers
+    its servos (name -> (bus, id, model)) as configured.
 
     A mismatch is an error naming the servo, never silently patched: the file may belong to
     another build of the puppet.
     """
+    if puppet is not None and cal.puppet != puppet:
+        raise ConfigError(
+            f"this calibration is of puppet {cal.puppet!r}, not {puppet!r}: give the file of this puppet "
+            f"with --calibration, or calibrate it (smhw calibrate)",
+            file=source,
+        )
     problems = []
     for name, (bus, sid, model) in expected.items():
         c = cal.servos.get(name)

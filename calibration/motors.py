@@ -239,9 +239,13 @@ def run_setup(
                 show(job, found, None, exc)
                 attempts += 1
                 if attempts > retries:
+                    done = (
+                        f"the {len(setup.done)} motor(s) before it are set up"
+                        if setup.done
+                        else "no motor was changed"
+                    )
                     raise CalibrationError(
-                        f"setup stopped at {job.describe()}; the motors before it are set up:",
-                        [Problem(job.name, str(exc))],
+                        f"setup stopped at {job.describe()}; {done}:", [Problem(job.name, str(exc))]
                     ) from None
                 continue
             show(job, found, result, None)

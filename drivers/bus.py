@@ -38,7 +38,7 @@ from smhw.drivers.port import DriverPort
 from smhw.drivers.results import GroupRead, ServoHealth, ServoInfo
 from smhw.drivers.url import COMMON_OPTIONS, Option
 from smhw.protocol.fields import pack_raw, unpack_raw
-from smhw.servos import MODELS, PROTOCOL_FAMILY, Register, ServoModel, UnknownRegisterError
+from smhw.servos import MODELS, PROTOCOL_FAMILY, Register, ServoModel, UnknownRegisterError, get_model
 from smhw.transport import Transport
 
 DEFAULT_RETRIES = 2
@@ -885,8 +885,11 @@ class ServoBus(ABC):
                     self.set_baudrate(home)
             return hits
 
-    def speaks(self, model: ServoModel) -> bool:
-        """Whether this bus (its driver and protocol version) can talk to servos of ``model``."""
+    def speaks(self, model: ServoModel | str) -> bool:
+        """Whether this bus (its driver and protocol version) can talk to servos of ``model`` (a
+        model or its name, e.g. ``"sts3215"``)."""
+        if isinstance(model, str):
+            model = get_model(model)
         return model.protocol in self.protocols()
 
     def supported_bauds(self) -> list[int]:

@@ -188,6 +188,9 @@ def compile_score(
     items = [sources] if isinstance(sources, str | Path) else list(sources)
     if not items:
         raise ConfigError("no gesture file to compile")
+    for d in search_path:
+        if not Path(d).is_dir():
+            raise ConfigError(f"{d}: no such lexicon directory", key="--lexicon")
     lib = Library([Path(p) for p in search_path])
     perfs: list[Performance] = []
     for item in items:

@@ -216,7 +216,7 @@ def load_puppet(path: str | Path, *, calibration: str | Path | None = None) -> P
     cal_source, cal_file = _calibration_source(spec.name, calibration)
     if cal_file is not None:
         expected = {name: (s.bus, s.id, get_model(s.model).name) for name, s in spec.servos.items()}
-        require_servos(cal_file, expected, cal_source)
+        require_servos(cal_file, expected, cal_source, spec.name)
     servos = tuple(_servo(file, spec, body, name, s, cal_file) for name, s in spec.servos.items())
     _check_joints_driven_once(file, servos)
     return Puppet(

@@ -155,7 +155,7 @@ def test_run_setup_retries_after_a_wrong_motor_and_says_what_happened() -> None:
         "shoulder_lift: ok",
     ]
     setup, sim = _setup(KOCH)
-    with pytest.raises(CalibrationError, match="setup stopped at shoulder_pan"):
+    with pytest.raises(CalibrationError, match=r"setup stopped at shoulder_pan .*; no motor was changed"):
         run_setup(setup, lambda job: connect(sim, new("xl330-m288")), show, retries=0)
 
 

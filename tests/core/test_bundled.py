@@ -141,3 +141,23 @@ def test_a_body_copied_alone_walks_with_the_bundled_program(tmp_path: Path) -> N
     (tmp_path / "programs").mkdir()
     (tmp_path / "programs" / "walk.smp").write_text("# mine\n")
     assert default_program(tmp_path / "human.toml") == tmp_path / "programs" / "walk.smp"
+
+
+def test_a_calibration_of_another_puppet_is_named_as_such(tmp_path: Path) -> None:
+    from smhw.calibration.data import Calibration, save
+
+    so101 = load_puppet("so101")
+    other = save(
+        Calibration(puppet="so101", servos={s.name: s.calibration for s in so101.servos}), tmp_path / "c.toml"
+    )
+    with pytest.raises(ConfigError, match=r"c\.toml: this calibration is of puppet 'so101', not 'koch'"):
+        load_puppet("koch", calibration=other)
+
+
+def test_a_lexicon_directory_that_does_not_exist_is_an_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert (
+        main(["compile", "hello.gesture", "-L", str(tmp_path / "nodir"), "-o", str(tmp_path / "a.toml")]) == 2
+    )
+    assert "nodir: no such lexicon directory" in capsys.readouterr().err
