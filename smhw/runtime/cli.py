@@ -57,7 +57,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--realtime", action="store_true", help="with --bus sim: run at wall-clock speed instead of flat out"
     )
-    p.add_argument("--faults", metavar="SPEC", help="with --bus sim: inject bus faults, e.g. drop:0.02")
+    p.add_argument(
+        "--faults",
+        metavar="SPEC",
+        help="with --bus sim: inject bus faults, e.g. drop:0.02 (times such as unplug@3:1s-2s count "
+        "from the bus's start, before the ramp in; docs/sim.md)",
+    )
     p.add_argument("--seed", type=int, default=0, help="with --bus sim: seed of the faults")
     p.add_argument(
         "--dominant", choices=("right", "left"), default="right", help="gesture files: dominant hand"
@@ -271,6 +276,8 @@ def _run(args: argparse.Namespace, err: Console, out: Console) -> int:
             return
         last[0] = now
         wd = session.watchdog
+        if session.phase in ("ramp-out", "done"):
+            t = session.show_time  # where the show stopped (a Ctrl-C stops it short), not the ramp's clock
         try:
             progress.update(
                 task,

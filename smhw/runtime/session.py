@@ -148,6 +148,9 @@ class PlayResult:
     """Cycles in which a due slow-register read waited because the cycle had no time left for it."""
     recording_error: str | None = None
     """Why the recording stopped being written (the show was then stopped by the stop policy)."""
+    virtual: bool = False
+    """Run on the simulator's virtual clock: periods and work are simulated time (wire, servos),
+    not the host's."""
 
     @property
     def clamps(self) -> int:
@@ -1054,6 +1057,7 @@ class Session:
             rows=self.recorder.rows if self.recorder is not None else 0,
             slow_postponed=sum(q.postponed for q in self._slow_queue.values()),
             recording_error=self.recording_error,
+            virtual=self._virtual,
         )
 
     def close(self) -> None:

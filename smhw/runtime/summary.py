@@ -31,7 +31,8 @@ def print_summary(result: PlayResult, console: Console) -> None:
         f"[bold]{result.puppet}[/bold]: {REASONS[result.reason]} at t = {result.show_time:.2f} s "
         f"of {result.duration:.2f} s; {POLICIES[result.policy]}",
         f"{t.cycles} cycles at {1 / t.period:g} Hz (ramp in {result.ramp_in:.2f} s) in {result.wall:.2f} s "
-        f"of wall time; overruns {t.overruns} ({100 * t.overrun_fraction:.2f} %), "
+        f"of wall time; {'on the virtual clock (simulated wire and servo time): ' if result.virtual else ''}"
+        f"overruns {t.overruns} ({100 * t.overrun_fraction:.2f} %), "
         f"period error p50 {t.p50_error * ms:.3f} ms, p99 {t.p99_error * ms:.3f} ms, "
         f"worst {t.max_error * ms:.3f} ms; work per cycle mean {t.mean_work * ms:.2f} ms, "
         f"max {t.max_work * ms:.2f} ms",

@@ -44,6 +44,7 @@ def test_play_on_the_simulator_prints_a_summary_and_records(tmp_path: Path) -> N
     assert "testarm: the show finished at t = 2.90 s of 2.90 s; ramped to rest, torque off" in r.stdout
     for word in ("cycles at 100 Hz", "overruns 0", "period error", "faults 0", "clamped goals", "tracking"):
         assert word in r.stdout
+    assert "on the virtual clock (simulated wire and servo time)" in " ".join(r.stdout.split())
     for servo in ("shoulder", "elbow", "wrist", "grip"):
         assert servo in r.stdout
     header, rows = read_csv(out)
