@@ -32,6 +32,7 @@ from smhw.drivers.url import (
     parse_bus_url,
     parse_options,
 )
+from smhw.servos.model import UnknownModelError
 from smhw.transport import Transport
 
 if TYPE_CHECKING:
@@ -156,13 +157,16 @@ def _open_sim_url(url: BusUrl, driver: str | None, options: Mapping[str, Any]) -
         raise BusUrlError(
             f"bus URL {url.text!r}: a sim URL needs servo=ID:MODEL items or a config file (sim:///path/bus.toml)"
         )
-    sim = sim_bus(
-        servos,
-        baudrate=opts.pop("baud", None),
-        return_delay=opts.pop("return_delay", None),
-        faults=opts.pop("faults", None),
-        seed=opts.pop("seed", 0),
-    )
+    try:
+        sim = sim_bus(
+            servos,
+            baudrate=opts.pop("baud", None),
+            return_delay=opts.pop("return_delay", None),
+            faults=opts.pop("faults", None),
+            seed=opts.pop("seed", 0),
+        )
+    except UnknownModelError as exc:
+        raise BusUrlError(f"bus URL {url.text!r}: servo: {exc}") from None
     bus = _open_sim(sim, driver, opts)
     bus.sim = sim
     return bus
