@@ -4,9 +4,9 @@
 
 Issue 5: on the virtual clock "a one-minute show runs in well under a second in tests". The arm of
 tests/runtime/configs/arm.toml (4 Dynamixel X servos on one bus, one coupled, 100 Hz) follows 90
-targets for 60 s of virtual time through the whole runtime (start-up checks excluded from the
-time: they are the same for any length). Prints the wall time of the show without and with a CSV
-recording.
+targets for 60 s of virtual time (the show of tests/runtime/test_loop.py's one-minute test)
+through the whole runtime (start-up checks excluded from the time: they are the same for any
+length). Prints the wall time of the show without and with a CSV recording.
 """
 
 from __future__ import annotations
