@@ -88,7 +88,7 @@ def resolve_config(arg: str | Path) -> Path:
     ``configs/signer.toml`` outside a checkout), and lists the bundled names otherwise.
     """
     path = Path(arg)
-    if path.exists():
+    if path.is_file():
         return path
     name = path.name[: -len(".toml")] if path.name.endswith(".toml") else path.name
     known = bundled()

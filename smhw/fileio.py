@@ -16,7 +16,16 @@ if TYPE_CHECKING:
 
 
 def _umask() -> int:
-    mask = os.umask(0)
+    """The process's umask, read without changing it where the OS tells (Linux), since setting it
+    to read it back would give a file another thread creates meanwhile mode 0666."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except OSError:
+        pass
+    mask = os.umask(0o077)
     os.umask(mask)
     return mask
 
@@ -53,24 +62,29 @@ def atomic_write_bytes(path: str | Path, data: bytes, *, make_parents: bool = Fa
     The file gets the mode of the file it replaces, else the usual one for a new file (0666 less
     the umask), not the temporary file's 0600. A missing directory is an error (a typo in an
     output path must not create a tree) unless ``make_parents`` (the calibration's own
-    directory); so is any OS refusal, named with the file.
+    directory); so is any OS refusal, named with the file, and a file marked read-only. A
+    symbolic link stays one: the file it points to is what is replaced.
     """
-    target = Path(path)
+    given = Path(path)
+    target = Path(os.path.realpath(given))
     if make_parents:
         try:
             target.parent.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
-            raise ConfigError(f"cannot create its directory: {exc.strerror or exc}", file=target) from None
+            raise ConfigError(f"cannot create its directory: {exc.strerror or exc}", file=given) from None
     else:
-        check_output(target)
+        check_output(given)
     try:
         mode = stat.S_IMODE(target.stat().st_mode)
     except OSError:
         mode = 0o666 & ~_umask()
+    else:
+        if not mode & 0o222:
+            raise ConfigError(f"is read-only (mode {mode:04o}): not replaced", file=given)
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     except OSError as exc:
-        raise ConfigError(f"cannot write here: {exc.strerror or exc}", file=target) from None
+        raise ConfigError(f"cannot write here: {exc.strerror or exc}", file=given) from None
     try:
         with os.fdopen(fd, "wb") as fh:
             os.fchmod(fh.fileno(), mode)
@@ -81,6 +95,6 @@ def atomic_write_bytes(path: str | Path, data: bytes, *, make_parents: bool = Fa
     except BaseException as exc:
         Path(tmp).unlink(missing_ok=True)
         if isinstance(exc, OSError):
-            raise ConfigError(f"cannot write it: {exc.strerror or exc}", file=target) from None
+            raise ConfigError(f"cannot write it: {exc.strerror or exc}", file=given) from None
         raise
-    return target
+    return given

@@ -9,6 +9,7 @@ them in order; a file without plays its gestures in the order written.
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -94,7 +95,8 @@ class Library:
             if gfile.path and Path(gfile.path).exists()
             else [*self.search_path]
         )
-        dirs.append(bundled_lexicon())
+        with contextlib.suppress(ConfigError):  # an install without its configs: the user's dirs still work
+            dirs.append(bundled_lexicon())
         for d in dirs:
             cand = d / f"{name}{GESTURE_SUFFIX}"
             if cand.exists():

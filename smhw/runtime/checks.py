@@ -32,7 +32,7 @@ class Finding:
     message: str
 
     def __str__(self) -> str:
-        if not self.servo or self.message.startswith(self.servo):  # it names the servo already
+        if not self.servo or self.message.startswith((f"{self.servo} ", f"{self.servo}:")):  # named already
             return self.message
         return f"{self.servo}: {self.message}"
 

@@ -85,13 +85,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     r.set_defaults(func=run_release)
 
 
-def bus_targets(puppet: Puppet, args: Sequence[str]) -> dict[str, BusTarget] | None:
-    """The buses ``--bus`` names: None for ``sim``, else bus name -> URL."""
+def bus_targets(puppet: Puppet, args: Sequence[str], *, partial: bool = False) -> dict[str, BusTarget] | None:
+    """The buses ``--bus`` names: None for ``sim``, else bus name -> URL (``partial``: the buses
+    that have one; otherwise a bus without a URL is an error)."""
     from smhw.drivers.url import BusUrlError, parse_bus_url
 
     if [a.lower() for a in args] == ["sim"]:
         return None
-    if any(a.lower() == "sim" or a.lower().endswith("=sim") for a in args):
+    if any(
+        a.lower() == "sim" or (a.partition("=")[0].isidentifier() and a.partition("=")[2].lower() == "sim")
+        for a in args
+    ):
         raise ConfigError("--bus sim stands alone: it simulates every bus of the puppet", key="--bus")
     named: dict[str, str] = {}
     plain: list[str] = []
@@ -134,6 +138,8 @@ def bus_targets(puppet: Puppet, args: Sequence[str]) -> dict[str, BusTarget] | N
         if url is not None:
             from_args.append(name)
         url = url or puppet.buses[name].url
+        if url is None and partial:
+            continue
         if url is None:
             given = f"; --bus covered only {', '.join(from_args)}" if from_args else ""
             raise ConfigError(
@@ -173,15 +179,21 @@ def _quiet_console(**kwargs: object) -> Console:
 
 def run_release(args: argparse.Namespace) -> int:
     """``smhw release``: torque off everywhere, without a show; exit 1 if a servo did not acknowledge."""
+    import dataclasses
     import sys
 
     from smhw.calibration.puppet import load_uncalibrated
+    from smhw.errors import SmhwError
     from smhw.runtime.session import Session
 
     puppet = load_uncalibrated(args.config)  # a broken calibration must not keep torque on
-    targets = bus_targets(puppet, args.bus)
+    targets = bus_targets(puppet, args.bus, partial=True)
     if targets is None:
         raise ConfigError("nothing to release on --bus sim: it exists only for one command", key="--bus")
+    if not targets:
+        raise ConfigError(
+            f"no bus URL: give --bus URL (or NAME=URL) for the buses of {puppet.name}", key="--bus"
+        )
     if not args.yes:
         print(
             f"Turn torque off on the {len(puppet.servos)} servos of {puppet.name}? The joints go limp: "
@@ -192,13 +204,25 @@ def run_release(args: argparse.Namespace) -> int:
         if sys.stdin.readline().strip().lower() not in ("y", "yes"):
             print("Nothing was changed.")
             return EXIT_FAULT
-    session = Session(puppet, targets)
-    try:
-        left = session.release()
-    finally:
-        session.close()
+    left: list[str] = []
+    for name, target in targets.items():  # bus by bus: one that cannot be opened must not keep the others
+        one = dataclasses.replace(puppet, buses={name: puppet.buses[name]}, servos=puppet.on_bus(name))
+        try:
+            session = Session(one, {name: target})
+        except SmhwError as exc:
+            print(f"smhw release: bus {name!r}: {exc}", file=sys.stderr)
+            left += [s.name for s in one.servos]
+            continue
+        try:
+            left += session.release()
+        finally:
+            session.close()
+    skipped = [b for b in puppet.buses if b not in targets]
+    if skipped:
+        print(f"smhw release: no URL for bus(es) {', '.join(skipped)}: not released", file=sys.stderr)
     if left:
         print(f"torque off not acknowledged by: {', '.join(left)}", file=sys.stderr)
+    if left or skipped:
         return EXIT_FAULT
     print(f"{puppet.name}: torque off on all {len(puppet.servos)} servos")
     return 0

@@ -160,13 +160,14 @@ class GoalLimiter:
 
         A goal that is not a number (NaN, inf: a model gone wrong) keeps the last goal too, and
         counts as a range clamp; cast to ticks it would be INT64_MIN and walk the joint to its low
-        limit."""
+        limit. For the same reason a finite goal is brought within one tick of the range before
+        the cast (beyond 9.2e18 ticks the cast overflows too); it still counts as clamped."""
         jm = self.jmap
         finite = np.isfinite(want)
         if not finite.all():
             want = np.where(finite, want, self.last)
             self.counts.range += ~finite if active is None else ~finite & active
-        wanted = np.rint(want).astype(np.int64)
+        wanted = np.rint(np.minimum(np.maximum(want, jm.lo - 1), jm.hi + 1)).astype(np.int64)
         # np.clip(x, lo, hi) is minimum(maximum(x, lo), hi); the ufuncs skip its Python wrapper
         in_range = np.minimum(np.maximum(wanted, jm.lo), jm.hi)
         steps = self._steps.get(dt)

@@ -161,3 +161,11 @@ def test_a_lexicon_directory_that_does_not_exist_is_an_error(
         main(["compile", "hello.gesture", "-L", str(tmp_path / "nodir"), "-o", str(tmp_path / "a.toml")]) == 2
     )
     assert "nodir: no such lexicon directory" in capsys.readouterr().err
+
+
+def test_a_directory_of_the_same_name_does_not_hide_a_bundled_config(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "so101").mkdir()  # e.g. the user's folder of recordings for that arm
+    assert load_puppet("so101").name == "so101"

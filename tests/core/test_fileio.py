@@ -83,3 +83,23 @@ def test_a_figure_is_saved_whole_or_refused_by_name(tmp_path: Path) -> None:
         save_figure(fig, tmp_path / "nodir" / "a.png")
     with pytest.raises(ConfigError, match=r"a\.xyz: cannot draw it: Format 'xyz' is not supported"):
         save_figure(fig, tmp_path / "a.xyz")
+
+
+def test_a_symbolic_link_stays_a_link_and_its_file_is_replaced(tmp_path: Path) -> None:
+    real = tmp_path / "dotfiles" / "cal.toml"
+    real.parent.mkdir()
+    real.write_text("old\n")
+    link = tmp_path / "cal.toml"
+    link.symlink_to(real)
+    atomic_write_text(link, "new\n")
+    assert link.is_symlink() and real.read_text() == "new\n"
+    assert sorted(p.name for p in real.parent.iterdir()) == ["cal.toml"]
+
+
+def test_a_read_only_file_is_not_replaced(tmp_path: Path) -> None:
+    f = tmp_path / "keep.toml"
+    f.write_text("mine\n")
+    f.chmod(0o444)
+    with pytest.raises(ConfigError, match=r"keep\.toml: is read-only \(mode 0444\): not replaced"):
+        atomic_write_text(f, "new\n")
+    assert f.read_text() == "mine\n"

@@ -112,6 +112,8 @@ def test_bus_urls_are_given_in_order_or_by_name(tmp_path: Path) -> None:
     assert bus_targets(puppet, ["SIM"]) is None
     with pytest.raises(ConfigError, match="--bus sim stands alone"):
         bus_targets(puppet, ["main=sim"])
+    got = bus_targets(puppet, ["main=dynamixel:///dev/ttyUSB0?x=sim"])  # '=sim' inside a URL is no sim
+    assert got is not None and got["main"] == "dynamixel:///dev/ttyUSB0?x=sim"
     got = bus_targets(puppet, ["main=dynamixel:///dev/ttyUSB0"])
     assert got == {"aux": "feetech:///dev/ttyACM0", "main": "dynamixel:///dev/ttyUSB0"}
     with pytest.raises(ConfigError, match="no bus 'left'"):

@@ -148,3 +148,14 @@ def test_the_signer_rest_pose_is_inside_every_safe_range() -> None:
     ticks = jm.ticks(jm.servo_angles(rest))
     assert np.all(jm.in_range(ticks))
     assert np.all(jm.lo < jm.hi)
+
+
+def test_a_huge_finite_goal_moves_toward_its_own_side(arm_map: tuple[Puppet, JointMap]) -> None:
+    """Beyond 9.2e18 ticks the cast to int64 overflows to INT64_MIN as NaN does: +1e30 must move
+    the servo up (velocity-limited), not down."""
+    _, jm = arm_map
+    lim = GoalLimiter(jm)
+    last = lim.reset(np.array([2048.0, 1900.0, 2048.0, 2100.0]))
+    g = lim(np.array([1e30, -1e30, 2048.0, 2100.0]), 0.01)
+    assert g[0] > last[0] and g[1] < last[1]
+    assert lim.counts.range.tolist() == [1, 1, 0, 0] and lim.counts.velocity.tolist() == [1, 1, 0, 0]

@@ -54,3 +54,22 @@ def test_release_names_the_servos_that_do_not_acknowledge(tmp_path: Path, serve:
 def test_release_refuses_the_simulator(tmp_path: Path) -> None:
     r = _smhw("release", str(ARM), "--bus", "sim", "--yes", cwd=tmp_path)
     assert r.returncode == 2 and "nothing to release on --bus sim" in r.stderr
+
+
+def test_a_bus_that_cannot_be_opened_does_not_keep_the_others_holding(tmp_path: Path, serve: Servers) -> None:
+    """A two-bus puppet with one adapter gone: the other bus is still let go."""
+    from .conftest import two_bus_arm
+
+    pty = serve("--servo", "1=xl430-w250", "--servo", "2=xl430-w250", "--baud", "1000000")
+    config = two_bus_arm(tmp_path)
+    with open_bus(f"dynamixel://{pty}?baud=1000000") as bus:
+        bus.torque_on([1, 2])
+    r = _smhw(
+        "release", str(config), "--bus", f"main=dynamixel://{pty}", "--bus", "b=dynamixel:///dev/ttyNOPE",
+        "--yes", cwd=tmp_path,
+    )  # fmt: skip
+    assert r.returncode == 1
+    assert "bus 'b': serial port /dev/ttyNOPE does not exist" in r.stderr
+    assert "torque off not acknowledged by: wrist, grip" in r.stderr
+    with open_bus(f"dynamixel://{pty}?baud=1000000") as bus:
+        assert [bus.read(i, "torque_enable") for i in (1, 2)] == [0, 0]
