@@ -36,6 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smhw.drivers import BusError, CorruptReplyError, GroupRead, NoReplyError, PortError, TorqueError
+from smhw.drivers.results import ServoHealth
 from smhw.errors import ConfigError, SmhwError
 from smhw.model.chains import Body
 from smhw.model.controller import Controller
@@ -118,6 +119,13 @@ class ServoReport:
     velocity_clamps: int
     missed_reads: int
     fault: FaultEvent | None
+    retries: int = 0
+    """Tries after the first, in every exchange with the servo since its bus was opened: a reply
+    lost, late or corrupt and asked again (a noisy cable, a loose connector, a baud at its edge)."""
+    timeouts: int = 0
+    """Tries with no reply."""
+    corrupt: int = 0
+    """Tries with a corrupt reply (checksum, truncated)."""
 
 
 @dataclass(frozen=True)
@@ -1025,6 +1033,8 @@ class Session:
         wd = self.watchdog
         events = tuple(wd.events) if wd is not None else ()
         by_servo = {e.servo: e for e in events}
+        health = {link.name: link.bus.health() for link in self._links}
+        none = ServoHealth(0)
         reports = tuple(
             ServoReport(
                 s.name,
@@ -1037,6 +1047,9 @@ class Session:
                 int(self.limiter.counts.velocity[i]),
                 int(self.missed_reads[i]),
                 by_servo.get(s.name),
+                (h := health.get(s.bus, {}).get(s.id, none)).retries,
+                h.timeouts,
+                h.crc_errors,
             )
             for i, s in enumerate(self.puppet.servos)
         )

@@ -23,6 +23,16 @@ POLICIES = {
 }
 
 
+def _retries(result: PlayResult) -> str:
+    """The bus's retries in one phrase: a cable or a baud at its edge shows here first."""
+    retries = sum(s.retries for s in result.servos)
+    if not retries:
+        return "no exchange tried again"
+    timeouts = sum(s.timeouts for s in result.servos)
+    corrupt = sum(s.corrupt for s in result.servos)
+    return f"exchanges tried again {retries} (no reply {timeouts}, corrupt reply {corrupt})"
+
+
 def print_summary(result: PlayResult, console: Console) -> None:
     """Totals, the faults, then every servo: worst tracking error, clamps, missed reads, fault."""
     t = result.timing
@@ -36,7 +46,8 @@ def print_summary(result: PlayResult, console: Console) -> None:
         f"period error p50 {t.p50_error * ms:.3f} ms, p99 {t.p99_error * ms:.3f} ms, "
         f"worst {t.max_error * ms:.3f} ms; work per cycle mean {t.mean_work * ms:.2f} ms, "
         f"max {t.max_work * ms:.2f} ms",
-        f"faults {len(result.faults)}, clamped goals {result.clamps}"
+        f"faults {len(result.faults)}, clamped goals {result.clamps}, "
+        f"{_retries(result)}"
         + (f", slow reads postponed {result.slow_postponed} times" if result.slow_postponed else "")
         + (f", recording {result.recording} ({result.rows} rows)" if result.recording else ""),
     ]
@@ -54,10 +65,12 @@ def print_summary(result: PlayResult, console: Console) -> None:
     wide = console.width >= 110
     table = Table(
         title="Servos: worst tracking error |measured - goal| (°), goals clamped to the safe range or "
-        "to the speed limit, position reads missed",
+        "to the speed limit, position reads missed, exchanges tried again",
         title_justify="left",
     )
-    columns = ["servo", *(["joint"] if wide else []), "bus:id", "tracking °", "range", "speed", "missed"]
+    columns = [
+        "servo", *(["joint"] if wide else []), "bus:id", "tracking °", "range", "speed", "missed", "retries"
+    ]  # fmt: skip
     for col in [*columns, "fault"]:
         left = col in ("servo", "joint", "fault")
         table.add_column(col, justify="left" if left else "right", no_wrap=col == "servo")
@@ -71,6 +84,7 @@ def print_summary(result: PlayResult, console: Console) -> None:
             str(s.range_clamps),
             str(s.velocity_clamps),
             str(s.missed_reads),
+            str(s.retries),
             s.fault.cause if s.fault else "",
         )
     console.print(table)
