@@ -33,6 +33,17 @@ class BundledConfig:
     """The first sentence of the file's opening comment: what it describes."""
 
 
+def docs_root() -> Path:
+    """The directory of the bundled docs (``docs/`` of the source tree, installed as ``smhw.docs``)."""
+    path = Path(str(resources.files("smhw"))) / "docs"
+    if path.is_dir():
+        return path
+    source = Path(__file__).resolve().parents[1] / "docs"
+    if source.is_dir() and (source.parent / "pyproject.toml").is_file():
+        return source
+    raise ConfigError(f"smhw is installed without its docs ({path} is missing); reinstall it")
+
+
 def root() -> Path:
     """The directory of the bundled configs (inside the installed package).
 
@@ -204,6 +215,41 @@ def register(sub: argparse._SubParsersAction) -> None:
     exp.add_argument("dest", metavar="DIR")
     exp.add_argument("--force", action="store_true", help="replace files that exist in DIR")
     p.set_defaults(func=run)
+
+    d = sub.add_parser(
+        "docs",
+        help="read the documentation that ships with smhw (docs/*.md)",
+        description="Print one of smhw's docs (the files error messages and --help point to as "
+        "docs/NAME.md), or list them. Pipe it to a pager: smhw docs runtime | less",
+    )
+    d.add_argument(
+        "topic", nargs="?", metavar="TOPIC", help="e.g. runtime, calibration (docs/runtime.md ...)"
+    )
+    d.add_argument("--path", action="store_true", help="print the file's path instead of its text")
+    d.set_defaults(func=run_docs)
+
+
+def run_docs(args: argparse.Namespace) -> int:
+    pages = {p.stem: p for p in sorted(docs_root().glob("*.md"))}
+    if args.topic is None:
+        width = max(len(n) for n in pages)
+        for name, page in pages.items():
+            lines = page.read_text(encoding="utf-8").splitlines()
+            title = next((line.lstrip("# ").strip() for line in lines if line.strip()), "")
+            print(f"{name:<{width}}  {title}")
+        print(f"\n(in {docs_root()}; `smhw docs NAME` prints one)")
+        return 0
+    topic = args.topic.removeprefix("docs/").removesuffix(".md")
+    chosen = pages.get(topic) or next((p for n, p in pages.items() if n.lower() == topic.lower()), None)
+    if chosen is None:
+        from smhw.textsource import suggest
+
+        raise ConfigError(f"no doc {args.topic!r}; {suggest(topic, pages, 'the docs')}", key="TOPIC")
+    if args.path:
+        print(chosen.resolve())
+    else:
+        print(chosen.read_text(encoding="utf-8"), end="")
+    return 0
 
 
 def run(args: argparse.Namespace) -> int:

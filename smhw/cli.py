@@ -32,6 +32,7 @@ COMMANDS: dict[str, str] = {
     "setup-motors": "smhw.calibration.cli",
     "walk": "smhw.motor.cli",
     "configs": "smhw.bundled",
+    "docs": "smhw.bundled",
 }
 """Each subcommand and the module that registers it, in the order ``smhw --help`` lists them.
 

@@ -169,3 +169,15 @@ def test_a_directory_of_the_same_name_does_not_hide_a_bundled_config(
     monkeypatch.chdir(tmp_path)
     (tmp_path / "so101").mkdir()  # e.g. the user's folder of recordings for that arm
     assert load_puppet("so101").name == "so101"
+
+
+def test_the_docs_command(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["docs"]) == 0
+    listing = capsys.readouterr().out
+    assert "runtime  " in listing and "The runtime: playing the model on servos" in listing
+    assert main(["docs", "docs/calibration.md"]) == 0  # as error messages name it
+    assert capsys.readouterr().out == (ROOT / "docs" / "calibration.md").read_text()
+    assert main(["docs", "sim", "--path"]) == 0
+    assert Path(capsys.readouterr().out.strip()).read_bytes() == (ROOT / "docs" / "sim.md").read_bytes()
+    assert main(["docs", "runtme"]) == 2
+    assert "no doc 'runtme'; did you mean 'runtime'?" in capsys.readouterr().err

@@ -64,6 +64,10 @@ def test_every_config_file_is_packaged(wheel: zipfile.ZipFile) -> None:
     rel = [p.relative_to(ROOT / "configs").as_posix() for p in files]
     missing = [r for r in rel if f"smhw/configs/{r}" not in names]
     assert not missing, f"not in the wheel (add its pattern to package-data in pyproject.toml): {missing}"
+    docs = [f"smhw/docs/{p.name}" for p in (ROOT / "docs").glob("*.md")]
+    assert len(docs) >= 10 and not [
+        d for d in docs if d not in names
+    ]  # `smhw docs` and the errors' docs/*.md
 
 
 def test_the_installed_package_finds_its_configs_outside_a_checkout(
@@ -91,6 +95,14 @@ def test_the_installed_package_finds_its_configs_outside_a_checkout(
     assert out[1] == str(site / "smhw" / "configs" / "signer.toml")
     assert out[2] == "22 6"
     assert out[3] == str(site / "smhw" / "configs" / "gestures" / "hello.gesture")
+    page = subprocess.run(
+        [sys.executable, "-m", "smhw", "docs", "runtime"],
+        cwd=elsewhere,
+        env=env,
+        capture_output=True,
+        text=True,
+    )
+    assert page.returncode == 0 and page.stdout == (ROOT / "docs" / "runtime.md").read_text()
     listing = subprocess.run(
         [sys.executable, "-m", "smhw", "configs"], cwd=elsewhere, env=env, capture_output=True, text=True
     )
