@@ -101,7 +101,7 @@ def resolve_config(arg: str | Path) -> Path:
     path = Path(arg)
     if path.is_file():
         return path
-    name = path.name[: -len(".toml")] if path.name.endswith(".toml") else path.name
+    name = path.name.removesuffix(".toml")
     known = bundled()
     if path.parent == Path(".") and name in known:
         return known[name].path
@@ -122,7 +122,7 @@ def resolve_steps(arg: str | Path) -> Path:
     path = Path(arg)
     if path.exists() or path.parent != Path("."):
         return path
-    name = path.name[: -len(".toml")] if path.name.endswith(".toml") else path.name
+    name = path.name.removesuffix(".toml")
     shipped = root() / "steps" / f"{name}.toml"
     return shipped.resolve() if shipped.is_file() else path
 
