@@ -89,15 +89,20 @@ class TomlFile:
         try:
             return model.model_validate(self.data if data is None else data)
         except ValidationError as exc:
-            raise self._from_validation(exc, keyprefix, model) from None
+            raise self._from_validation(exc, keyprefix, model, self.data if data is None else data) from None
 
-    def _from_validation(self, exc: ValidationError, keyprefix: KeyPath, model: type) -> ConfigError:
+    def _from_validation(
+        self, exc: ValidationError, keyprefix: KeyPath, model: type, data: Any
+    ) -> ConfigError:
         problems = []
         first: tuple[KeyPath, str] | None = None
         for err in exc.errors():
             own = [p for p in err["loc"] if not _is_union_tag(p)]
             loc = [*keyprefix, *own]
             msg = _describe(err)
+            key = msg.split(" ", 1)[0]
+            if err.get("type") == "value_error" and key in _table_at(data, own):
+                loc.append(key)  # a check across a table's keys that names one: point at that key's line
             if err.get("type") == "extra_forbidden" and own and isinstance(own[-1], str):
                 allowed = _keys_at(model, own[:-1])
                 if allowed:
@@ -113,6 +118,18 @@ class TomlFile:
         combined = self.error(first[0], first[1])
         combined.args = ("\n".join(problems),)
         return combined
+
+
+def _table_at(data: Any, path: Sequence[object]) -> Mapping[str, Any]:
+    """The table at ``path`` in parsed TOML data ({} when the path leads elsewhere)."""
+    for part in path:
+        if isinstance(data, Mapping) and isinstance(part, str):
+            data = data.get(part)
+        elif isinstance(data, list) and isinstance(part, int) and 0 <= part < len(data):
+            data = data[part]
+        else:
+            return {}
+    return data if isinstance(data, Mapping) else {}
 
 
 def _keys_at(model: Any, path: Sequence[object]) -> list[str]:

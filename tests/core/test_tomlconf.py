@@ -99,3 +99,20 @@ def test_an_unknown_key_gets_the_closest_allowed_ones(
     assert str(err.value).startswith(f"{bad}:{text[:line].count(chr(10)) + 2}: ")
     if message.startswith("the keys"):
         assert "rate" in str(err.value) and "slow_every" in str(err.value)
+
+
+def test_a_check_across_a_table_that_names_a_key_points_at_that_key(tmp_path: Path) -> None:
+    """A model validator's error (range_min, range_max, reference_ticks together) names one key:
+    the line is that key's, not the table header's."""
+    from smhw.calibration.data import Calibration, ServoCalibration, save
+    from smhw.calibration.data import load as load_calibration
+
+    cal = Calibration(puppet="p", servos={"pan": ServoCalibration.default("main", 1, "sts3215")})
+    text = save(cal, tmp_path / "c.toml").read_text().replace("range_max = 4095", "range_max = 99999")
+    (tmp_path / "c.toml").write_text(text)
+    line = text.splitlines().index("range_max = 99999") + 1
+    with pytest.raises(ConfigError) as err:
+        load_calibration(tmp_path / "c.toml")
+    assert str(err.value).startswith(
+        f"{tmp_path / 'c.toml'}:{line}: servos.pan.range_max: range_max 99999 is outside"
+    )
