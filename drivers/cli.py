@@ -108,20 +108,29 @@ def _supported(cls: Any, options: dict[str, Any]) -> list[int]:
 
 
 def run_scan(args: argparse.Namespace) -> int:
-    from smhw.drivers.scanning import open_port, scan
+    from smhw.drivers.scanning import Garbled, open_port, scan
 
     kinds, ids, bauds, steps = _plan(args)
     first = bauds[0] if bauds else 1_000_000
+    garbled: list[Garbled] = []
     with open_port(args.port, first) as transport, _progress(sys.stderr.isatty(), steps) as tick:
-        found = scan(transport, kinds, bauds, ids, progress=tick)
+        found = scan(transport, kinds, bauds, ids, progress=tick, garbled=garbled)
     rows = [f.as_dict() for f in sorted(found, key=lambda f: (f.info.baud, f.info.driver, f.info.id))]
     if args.json:
         print(json.dumps(rows, indent=2))
     else:
         _print_table(rows, args.port)
+    for g in garbled:  # two servos on one ID answer at once: their replies collide
+        which = f"ID {', '.join(map(str, sorted(g.ids)))}" if g.ids else "a broadcast ping"
+        print(
+            f"smhw scan: warning: garbled replies to {which} at {g.baud} bps ({g.flavor.label}): two "
+            f"servos may share an ID; `smhw doctor --port {args.port}` looks closer",
+            file=sys.stderr,
+        )
     if not rows:
         tried = ", ".join(k.label for k in kinds)
-        print(f"smhw scan: no servo answered on {args.port} ({tried})", file=sys.stderr)
+        hint = "" if args.baud == "all" else "; try --baud all, or smhw doctor"
+        print(f"smhw scan: no servo answered on {args.port} ({tried}){hint}", file=sys.stderr)
         return 1
     return 0
 

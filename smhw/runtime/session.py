@@ -159,6 +159,8 @@ class PlayResult:
     virtual: bool = False
     """Run on the simulator's virtual clock: periods and work are simulated time (wire, servos),
     not the host's."""
+    ramp_cut: bool = False
+    """The ramp to rest ended early: no servo was left answering (a lost adapter, a brown-out)."""
 
     @property
     def clamps(self) -> int:
@@ -249,6 +251,7 @@ class Session:
         self._ports_failed: set[str] = set()
         """Buses whose port failed (a pulled adapter): torque-off tries them last."""
         self._off_now = False
+        self._ramp_cut = False
         self._disable: dict[str, list[int]] = {}
         self._links = open_links(puppet, buses)
         try:
@@ -743,6 +746,7 @@ class Session:
             policy = self.spec.fault if self.reason == "fault" else self.spec.stop
             self._begin_stop(k, policy)
         elif self.phase == "ramp-out" and not self.active.any():
+            self._ramp_cut = True  # every servo failed: nothing left to ramp
             self._finish()
 
     def _finish(self) -> None:
@@ -1071,6 +1075,7 @@ class Session:
             slow_postponed=sum(q.postponed for q in self._slow_queue.values()),
             recording_error=self.recording_error,
             virtual=self._virtual,
+            ramp_cut=self._ramp_cut,
         )
 
     def close(self) -> None:

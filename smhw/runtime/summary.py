@@ -23,6 +23,21 @@ POLICIES = {
 }
 
 
+def _ending(result: PlayResult) -> str:
+    """How the run ended, as it happened: a policy is only claimed as far as it was carried out."""
+    if result.policy == "hold":
+        return POLICIES["hold"]
+    done = "ramp to rest cut short (no servo left answering)" if result.ramp_cut else POLICIES[result.policy]
+    left = result.torque_on_at_end
+    if not left:
+        return done if not result.ramp_cut else f"{done}, torque off"
+    count = f"{len(left)} of {len(result.servos)} servos"
+    if result.policy == "off":
+        return f"[red bold]torque off at once, NOT acknowledged by {count}[/]"
+    done = done.removesuffix(", torque off")
+    return f"{done}; [red bold]torque off NOT acknowledged by {count}[/]"
+
+
 def _retries(result: PlayResult) -> str:
     """The bus's retries in one phrase: a cable or a baud at its edge shows here first."""
     retries = sum(s.retries for s in result.servos)
@@ -39,7 +54,7 @@ def print_summary(result: PlayResult, console: Console) -> None:
     ms = 1000.0
     lines = [
         f"[bold]{result.puppet}[/bold]: {REASONS[result.reason]} at t = {result.show_time:.2f} s "
-        f"of {result.duration:.2f} s; {POLICIES[result.policy]}",
+        f"of {result.duration:.2f} s; {_ending(result)}",
         f"{t.cycles} cycles at {1 / t.period:g} Hz (ramp in {result.ramp_in:.2f} s) in {result.wall:.2f} s "
         f"of wall time; {'on the virtual clock (simulated wire and servo time): ' if result.virtual else ''}"
         f"overruns {t.overruns} ({100 * t.overrun_fraction:.2f} %), "

@@ -102,3 +102,20 @@ def test_unplugged_servo_over_the_pty(serve: Serve) -> None:
         with pytest.raises(NoReplyError, match=r"servo 2 \(PING\): no reply after 2 tries"):
             bus.ping(2)
         assert time.monotonic() - start < 1.0  # two deadlines of ~10 ms, not a hang
+
+
+def test_scan_warns_of_two_servos_on_one_id(serve: Serve) -> None:
+    """The scan cannot identify servos whose replies collide, but it says it heard them."""
+    pty = serve(
+        "--servo", "1=xl430-w250", "--servo", "2=xl430-w250", "--servo", "3=xl430-w250", "--baud", "1000000"
+    )
+    with open_bus(f"dynamixel://{pty}?baud=1000000") as bus:
+        bus.write(3, "id", 2)  # two servos left at one ID
+    done = smhw("scan", "--port", pty, "--driver", "dynamixel", "--ids", "0-5")
+    assert done.returncode == 0, done.stderr
+    assert (
+        "garbled replies to a broadcast ping at 1000000 bps" in done.stderr
+    )  # Protocol 2.0 scans by broadcast
+    assert "two servos may share an ID; `smhw doctor --port" in done.stderr
+    nothing = smhw("scan", "--port", pty, "--driver", "feetech", "--ids", "0-3")
+    assert nothing.returncode == 1 and "try --baud all, or smhw doctor" in nothing.stderr

@@ -28,3 +28,27 @@ def test_retries_come_from_the_bus_and_reach_the_summary(arm: Puppet, reach: lis
     console = Console(record=True, width=140)
     print_summary(quiet, console)
     assert "no exchange tried again" in console.export_text()
+
+
+def test_the_headline_claims_only_what_happened(arm: Puppet, reach: list[Target]) -> None:
+    """Every servo lost mid-show (the adapter's power gone): no ramp to rest can run, and the
+    headline says so instead of "ramped to rest, torque off"."""
+    import dataclasses
+
+    sims, _ = sims_for(arm, faults="unplug@1+2+3+4:3s")
+    _, result = run_show(arm, reach, sims)
+    assert result.reason == "fault" and result.ramp_cut and result.policy == "rest"
+    console = Console(record=True, width=200)
+    print_summary(result, console)
+    first = console.export_text().splitlines()[0]
+    assert "ramp to rest cut short (no servo left answering)" in first
+    assert "torque off NOT acknowledged by 4 of 4 servos" in first
+    assert "ramped to rest" not in first
+    # the same result had the servos acknowledged: the cut ramp is still said, then torque off
+    console = Console(record=True, width=200)
+    print_summary(dataclasses.replace(result, torque_on_at_end=()), console)
+    assert (
+        console.export_text()
+        .splitlines()[0]
+        .endswith("ramp to rest cut short (no servo left answering), torque off")
+    )
