@@ -116,7 +116,8 @@ def _baud_findings(found: list[Found], expected: int, kinds: Sequence[Flavor]) -
                     "baud",
                     f"servo {i.id} ({i.model_name}, {i.driver}) answers at {i.baud} bps, not {expected}; "
                     f"set its {_role_name(f, 'baud_rate')} register to "
-                    f"{_baud_value(f, expected)} (at {i.baud} bps, torque off) or open the bus at {i.baud}",
+                    f"{_baud_value(f, expected)} (= {expected} bps; write it at {i.baud} bps, torque off) "
+                    f"or open the bus at {i.baud}",
                     servo=i.id,
                 )
             )
@@ -125,7 +126,8 @@ def _baud_findings(found: list[Found], expected: int, kinds: Sequence[Flavor]) -
         names = ", ".join(f"{f.info.id} ({f.info.model_name})" for f in at_home)
         out.append(Finding("ok", "servos", f"{len(at_home)} servo(s) answer at {expected} bps: {names}"))
     else:
-        out.append(Finding("warning", "servos", f"no servo answers at {expected} bps (see above)"))
+        # the bus cannot be used at the rate asked for: an error (exit 1), with the fix above
+        out.append(Finding("error", "servos", f"no servo answers at {expected} bps (see above)"))
     return out
 
 

@@ -195,3 +195,15 @@ def test_cli_bad_arguments(capsys: pytest.CaptureFixture[str]) -> None:
     assert "--ids: 'x' is not an ID" in capsys.readouterr().err
     assert main(["scan", "--port", URL, "--driver", "nope"]) == 2
     assert "unknown driver 'nope'" in capsys.readouterr().err
+
+
+def test_doctor_with_every_servo_at_another_baud_is_an_error() -> None:
+    """The bus cannot be used at the rate asked for: an error (exit 1), each servo with its fix."""
+    x = get_model("xl430-w250")
+    sim = SimBus([make_servo(x, 1, registers={"baud_rate": x.baud_value(57600)})], baudrate=57600)
+    findings = diagnose(sim.transport(), flavors("dynamixel"), 1_000_000, parse_ids("0-3"))
+    assert _levels(findings, "servos") == ["error"]
+    (baud,) = [f for f in findings if f.check == "baud"]
+    assert (
+        "set its baud_rate register to 3 (= 1000000 bps; write it at 57600 bps, torque off)" in baud.message
+    )
