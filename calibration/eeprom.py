@@ -109,13 +109,18 @@ def check_eeprom(ctx: CheckContext) -> list[Finding]:
     if not ctx.puppet.calibrated:
         return []
     findings = []
-    for s in ctx.puppet.servos:
+    puppet = ctx.puppet
+    if puppet.calibration_source in ("config", "default"):  # the config's own [calibration] tables
+        apply = f"`smhw calibrate {puppet.path} --bus URL` (calibrating writes the file and the EEPROM)"
+    else:
+        apply = f"`smhw calibrate {puppet.path} --apply --calibration {puppet.calibration_source} --bus URL`"
+    for s in puppet.servos:
         for m in compare_servo(s, functools.partial(ctx.read, s)):
             advice = (
-                "its ticks would mean other angles; run `smhw calibrate --apply` to write the file to the "
-                "servo, or `smhw calibrate` to calibrate again"
+                f"its ticks would mean other angles; {apply} writes the file to the servo, or "
+                f"`smhw calibrate {puppet.path}` calibrates again"
                 if m.level == "error"
-                else "goals stay within the file's range; `smhw calibrate --apply` writes the limits"
+                else f"goals stay within the file's range; {apply} writes the limits"
             )
             findings.append(Finding(m.level, s.name, f"{m} ({ctx.puppet.calibration_source}): {advice}"))
     return findings

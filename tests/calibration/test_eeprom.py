@@ -59,7 +59,11 @@ def test_a_replaced_servo_is_reported_then_applied(calibrated: tuple[Puppet, dic
     }
     findings = check_eeprom(CheckContext(puppet, links))
     errors = [f for f in findings if f.level == "error"]
-    assert len(errors) == 1 and "elbow_flex" in str(errors[0]) and "smhw calibrate --apply" in str(errors[0])
+    assert len(errors) == 1 and "elbow_flex" in str(errors[0])
+    assert (
+        f"`smhw calibrate {puppet.path} --apply --calibration {puppet.calibration_source} --bus URL`"
+        in str(errors[0])
+    )  # a command to run as printed (but for the bus)
 
     # the runtime refuses to start on it (with this check in its list), before any torque
     with pytest.raises(StartupError, match=r"elbow_flex .* EEPROM homing_offset is 0, the calibration says"):
