@@ -235,7 +235,7 @@ def _open_url(name: str, url: str, baud: int, retries: int, latency_ms: float | 
         if int(in_url["baud"]) != baud:
             raise ConfigError(
                 f"bus {name!r}: the URL says baud={in_url['baud']} but [buses.{name}] baud = {baud}; "
-                "give one of them",
+                f"drop baud= from the URL (the config's rate is used), or change [buses.{name}] baud",
                 key="--bus",
             )
     else:

@@ -431,3 +431,13 @@ def test_a_url_whose_driver_cannot_talk_to_the_servos_is_a_config_error(
     r = _play(str(REACH), "--config", str(config), "--quiet", cwd=tmp_path)
     said = " ".join(r.stderr.split())
     assert r.returncode == 2 and f"arm.toml:{line}: buses.main.url: {who}" in said, r.stderr
+
+
+def test_a_url_baud_that_disagrees_with_the_config_says_what_to_change() -> None:
+    from smhw.runtime.buses import open_links
+
+    puppet = load_puppet(ARM)
+    with pytest.raises(
+        ConfigError, match=r"URL says baud=57600 but \[buses.main\] baud = 1000000; drop baud="
+    ):
+        open_links(puppet, {"main": "dynamixel:///dev/null?baud=57600"})
