@@ -171,7 +171,7 @@ def test_world_file_errors_name_file_line_key(tmp_path) -> None:  # type: ignore
     bad.write_text("version = 1\n[[steps]]\nx0 = 1.0\nx1 = 0.5\nheight = 0.1\n")
     with pytest.raises(ConfigError) as info:
         load_world(bad)
-    assert "bad.toml:2" in str(info.value) and "x1 (0.5) must be beyond x0 (1.0)" in str(info.value)
+    assert "bad.toml:4: steps[0].x1: x1 (0.5) must be beyond x0 (1.0)" in str(info.value)  # the line of x1
     typo = tmp_path / "typo.toml"
     typo.write_text("version = 1\nstep = []\n")
     with pytest.raises(ConfigError, match=r"typo\.toml:2: step: unknown key"):
