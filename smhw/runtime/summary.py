@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import math
+import re
+from collections.abc import Sequence
 
 from rich.console import Console
 from rich.table import Table
 
 from smhw.runtime.session import PlayResult
+from smhw.runtime.watchdog import FaultEvent
 
 REASONS = {
     "finished": "the show finished",
@@ -21,6 +24,24 @@ POLICIES = {
     "hold": "holding the last pose",
     "off": "torque off at once",
 }
+
+
+def fault_lines(events: Sequence[FaultEvent]) -> list[str]:
+    """One line per fault, except that servos failing together for one reason (a pulled adapter:
+    every servo of the bus, the same port error in the same cycle) share a line; the servo table
+    still gives each one's cause."""
+    groups: dict[tuple[float, str, str, str], list[FaultEvent]] = {}
+    for e in events:  # a detail that differs only by naming its own servo is the same reason
+        detail = re.sub(rf"\bservo {e.id}\b", "each servo", e.detail)
+        groups.setdefault((e.t, e.bus, e.cause, detail), []).append(e)
+    out = []
+    for (t, bus, cause, detail), group in groups.items():
+        if len(group) == 1:
+            out.append(str(group[0]))
+        else:
+            names = ", ".join(e.servo for e in group)
+            out.append(f"t = {t:.3f} s: {len(group)} servos on bus {bus!r} ({names}): {cause}: {detail}")
+    return out
 
 
 def _ending(result: PlayResult) -> str:
@@ -75,8 +96,8 @@ def print_summary(result: PlayResult, console: Console) -> None:
         console.print(f"[red bold]recording:[/] {result.recording_error}")
     for f in result.findings:
         console.print(f"[yellow]start-up warning:[/] {f}")
-    for e in result.faults:
-        console.print(f"[red]fault:[/] {e}")
+    for line in fault_lines(result.faults):
+        console.print(f"[red]fault:[/] {line}")
     wide = console.width >= 110
     table = Table(
         title="Servos: worst tracking error |measured - goal| (°), goals clamped to the safe range or "

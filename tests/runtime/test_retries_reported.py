@@ -52,3 +52,17 @@ def test_the_headline_claims_only_what_happened(arm: Puppet, reach: list[Target]
         .splitlines()[0]
         .endswith("ramp to rest cut short (no servo left answering), torque off")
     )
+
+
+def test_servos_failing_together_share_a_fault_line(arm: Puppet, reach: list[Target]) -> None:
+    from smhw.runtime.summary import fault_lines
+
+    sims, _ = sims_for(arm, faults="unplug@1+2+3+4:3s")
+    _, result = run_show(arm, reach, sims)
+    assert len(result.faults) == 4
+    (line,) = fault_lines(result.faults)
+    assert "4 servos on bus 'main' (shoulder, elbow, wrist, grip): no reply: no position reply" in line
+    assert "(each servo, register present_position" in line
+    sims, _ = sims_for(arm, faults="unplug@2:3s")  # one servo alone: its own line, as before
+    _, one = run_show(arm, reach, sims)
+    assert fault_lines(one.faults) == [str(e) for e in one.faults] and len(one.faults) == 1
