@@ -19,9 +19,6 @@ from pathlib import Path
 
 from smhw.errors import ConfigError
 
-PACKAGE = "smhw.configs"
-"""The data package that holds ``configs/`` of the source tree (pyproject.toml maps it)."""
-
 
 @dataclass(frozen=True)
 class BundledConfig:
@@ -33,29 +30,29 @@ class BundledConfig:
     """The first sentence of the file's opening comment: what it describes."""
 
 
-def docs_root() -> Path:
-    """The directory of the bundled docs (``docs/`` of the source tree, installed as ``smhw.docs``)."""
-    path = Path(str(resources.files("smhw"))) / "docs"
-    if path.is_dir():
-        return path
-    source = Path(__file__).resolve().parents[1] / "docs"
-    if source.is_dir() and (source.parent / "pyproject.toml").is_file():
-        return source
-    raise ConfigError(f"smhw is installed without its docs ({path} is missing); reinstall it")
-
-
-def root() -> Path:
-    """The directory of the bundled configs (inside the installed package).
+def _data_dir(name: str) -> Path:
+    """``smhw/NAME`` of the installed package (pyproject.toml maps ``configs/`` and ``docs/`` of
+    the source tree there), else ``NAME/`` of the source tree when that is imported directly.
 
     Found through ``smhw`` itself: a data directory without ``__init__.py`` is a namespace
     package, whose ``resources.files`` is not one directory."""
-    path = Path(str(resources.files("smhw"))) / PACKAGE.split(".")[1]
+    path = Path(str(resources.files("smhw"))) / name
     if path.is_dir():
         return path
-    source = Path(__file__).resolve().parents[1] / "configs"  # the source tree imported directly
+    source = Path(__file__).resolve().parents[1] / name
     if source.is_dir() and (source.parent / "pyproject.toml").is_file():
         return source
-    raise ConfigError(f"smhw is installed without its configs ({path} is missing); reinstall it")
+    raise ConfigError(f"smhw is installed without its {name} ({path} is missing); reinstall it")
+
+
+def docs_root() -> Path:
+    """The directory of the bundled docs (``smhw.docs``)."""
+    return _data_dir("docs")
+
+
+def root() -> Path:
+    """The directory of the bundled configs (``smhw.configs``)."""
+    return _data_dir("configs")
 
 
 def bundled_lexicon() -> Path:
@@ -102,9 +99,10 @@ def resolve_config(arg: str | Path) -> Path:
     if path.is_file():
         return path
     name = path.name.removesuffix(".toml")
-    known = bundled()
-    if path.parent == Path(".") and name in known:
-        return known[name].path
+    shipped = root() / f"{name}.toml"
+    if path.parent == Path(".") and shipped.is_file():
+        return shipped.resolve()
+    known = bundled()  # read only to explain the error
     names = ", ".join(known)
     if name in known:
         hint = (
@@ -120,7 +118,7 @@ def resolve_steps(arg: str | Path) -> Path:
     """A calibration steps script: an existing path as given, else a bundled script's name
     (``so101``: ``configs/steps/so101.toml``, a scripted hand for that puppet on the simulator)."""
     path = Path(arg)
-    if path.exists() or path.parent != Path("."):
+    if path.is_file() or path.parent != Path("."):
         return path
     name = path.name.removesuffix(".toml")
     shipped = root() / "steps" / f"{name}.toml"

@@ -85,6 +85,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     r.set_defaults(func=run_release)
 
 
+def _names_sim(text: str) -> bool:
+    """``sim`` or ``NAME=sim`` (not a URL that merely ends in ``=sim``)."""
+    head, sep, value = text.partition("=")
+    return text.lower() == "sim" or (bool(sep) and head.isidentifier() and value.lower() == "sim")
+
+
 def bus_targets(puppet: Puppet, args: Sequence[str], *, partial: bool = False) -> dict[str, BusTarget] | None:
     """The buses ``--bus`` names: None for ``sim``, else bus name -> URL (``partial``: the buses
     that have one; otherwise a bus without a URL is an error)."""
@@ -92,10 +98,7 @@ def bus_targets(puppet: Puppet, args: Sequence[str], *, partial: bool = False) -
 
     if [a.lower() for a in args] == ["sim"]:
         return None
-    if any(
-        a.lower() == "sim" or (a.partition("=")[0].isidentifier() and a.partition("=")[2].lower() == "sim")
-        for a in args
-    ):
+    if any(_names_sim(a) for a in args):
         raise ConfigError("--bus sim stands alone: it simulates every bus of the puppet", key="--bus")
     named: dict[str, str] = {}
     plain: list[str] = []

@@ -1038,7 +1038,7 @@ class Session:
         events = tuple(wd.events) if wd is not None else ()
         by_servo = {e.servo: e for e in events}
         health = {link.name: link.bus.health() for link in self._links}
-        none = ServoHealth(0)
+        comms = [health.get(s.bus, {}).get(s.id, ServoHealth(s.id)) for s in self.puppet.servos]
         reports = tuple(
             ServoReport(
                 s.name,
@@ -1051,9 +1051,9 @@ class Session:
                 int(self.limiter.counts.velocity[i]),
                 int(self.missed_reads[i]),
                 by_servo.get(s.name),
-                (h := health.get(s.bus, {}).get(s.id, none)).retries,
-                h.timeouts,
-                h.crc_errors,
+                comms[i].retries,
+                comms[i].timeouts,
+                comms[i].crc_errors,
             )
             for i, s in enumerate(self.puppet.servos)
         )

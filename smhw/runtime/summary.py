@@ -48,15 +48,12 @@ def _ending(result: PlayResult) -> str:
     """How the run ended, as it happened: a policy is only claimed as far as it was carried out."""
     if result.policy == "hold":
         return POLICIES["hold"]
-    done = "ramp to rest cut short (no servo left answering)" if result.ramp_cut else POLICIES[result.policy]
     left = result.torque_on_at_end
-    if not left:
-        return done if not result.ramp_cut else f"{done}, torque off"
     count = f"{len(left)} of {len(result.servos)} servos"
     if result.policy == "off":
-        return f"[red bold]torque off at once, NOT acknowledged by {count}[/]"
-    done = done.removesuffix(", torque off")
-    return f"{done}; [red bold]torque off NOT acknowledged by {count}[/]"
+        return f"[red bold]torque off at once, NOT acknowledged by {count}[/]" if left else POLICIES["off"]
+    ramp = "ramp to rest cut short (no servo left answering)" if result.ramp_cut else "ramped to rest"
+    return f"{ramp}; [red bold]torque off NOT acknowledged by {count}[/]" if left else f"{ramp}, torque off"
 
 
 def _retries(result: PlayResult) -> str:
