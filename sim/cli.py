@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import threading
 
 from smhw.errors import ConfigError
 
@@ -37,6 +38,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     serve.add_argument("--faults", metavar="SPEC", help="faults to inject, e.g. drop:0.01,late:5%%/30ms")
     serve.add_argument("--seed", type=int, help="seed for the faults (default 0)")
+    serve.add_argument(
+        "--priority",
+        type=int,
+        default=0,
+        metavar="N",
+        help="serve at Linux real-time priority N (SCHED_FIFO, 1-99; default 0: the normal scheduler), "
+        "so that benchmarks of a loop at real-time priority are not held up by the server",
+    )
     serve.add_argument("--quiet", action="store_true", help="no summary on stderr")
     serve.set_defaults(func=run_serve)
 
@@ -45,17 +54,26 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run_serve(args: argparse.Namespace) -> int:
+    from smhw.realtime import PRIORITY_MAX, RealtimeScheduling
     from smhw.sim.clock import MonotonicClock
     from smhw.sim.config import build_bus, spec_from_args
     from smhw.sim.serve import PtyServer
 
     if args.baud is not None and args.baud <= 0:
         raise ConfigError(f"must be a positive number of bits per second, not {args.baud}", key="--baud")
+    if not 0 <= args.priority <= PRIORITY_MAX:
+        raise ConfigError(
+            f"must be 0 (normal scheduling) or 1..{PRIORITY_MAX}, not {args.priority}", key="--priority"
+        )
     spec = spec_from_args(args.servo, args.config, args.baud, args.faults, args.seed)
     bus = build_bus(spec, clock=MonotonicClock())
     server = PtyServer(bus)
+    scheduling = RealtimeScheduling(args.priority)
     try:
         print(server.path, flush=True)
+        scheduling.begin([threading.get_native_id()])
+        if scheduling.refused:
+            print(f"smhw sim: warning: {scheduling.refused}", file=sys.stderr, flush=True)
         if not args.quiet:
             servos = ", ".join(f"{s.id}={s.model.name}" for s in bus.servos)
             faults = f", faults {spec.faults}" if spec.faults else ""
@@ -63,6 +81,7 @@ def run_serve(args: argparse.Namespace) -> int:
             print(f"smhw sim: serving {servos} at {where}{faults}; Ctrl-C stops", file=sys.stderr, flush=True)
         server.serve_until_signalled()
     finally:
+        scheduling.end()
         server.close()
     if not args.quiet:
         s = bus.stats

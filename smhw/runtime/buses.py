@@ -289,6 +289,10 @@ class LockStep:
                 self._jobs.append(jobs)
                 self._threads.append(t)
 
+    def thread_ids(self) -> list[int]:
+        """The Linux thread ids of the bus workers (none when not threaded)."""
+        return [t.native_id for t in self._threads if t.native_id is not None]
+
     def run(self, fn: Callable[[Link], T]) -> list[Outcome[T]]:
         """``fn(link)`` on every link; never raises, each outcome holds the value or the error."""
         outcomes: list[Outcome[T]] = [Outcome() for _ in self.links]

@@ -52,6 +52,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--rate", type=float, metavar="HZ", help="bus cycle rate (default: the config's)")
     p.add_argument("--duration", type=float, metavar="S", help="show length (default: last target + 1 s)")
     p.add_argument(
+        "--priority",
+        type=int,
+        metavar="N",
+        help="on hardware: run the loop at Linux real-time priority N (SCHED_FIFO, 1-99; 0: the normal "
+        "scheduler; default: the config's runtime.priority). Needs root or an rtprio limit",
+    )
+    p.add_argument(
         "--calibration", metavar="FILE", help="calibration file (default: the puppet's, if it exists)"
     )
     p.add_argument(
@@ -330,6 +337,7 @@ def _run(args: argparse.Namespace, err: Console, out: Console) -> int:
             rate=args.rate,
             pace=1.0 if args.realtime else 0.0,
             progress=tick,
+            priority=args.priority,
         )
     finally:
         with contextlib.suppress(OSError):

@@ -123,6 +123,10 @@ class RuntimeSpec(_Strict):
     spin: Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)] = SPIN_S
     """s: on hardware, busy-wait this long before each deadline instead of sleeping (a sleep can
     wake late); a value of at least the period never sleeps, at the cost of a CPU core."""
+    priority: Annotated[int, Field(ge=0, le=99)] = 0
+    """Linux real-time priority (SCHED_FIFO, 1-99) of the loop and its bus threads during a show
+    on hardware; 0: the normal scheduler. Needs root or an rtprio limit; when refused the show
+    runs with the normal scheduler and the summary says so (docs/runtime.md)."""
     ramp_time: Positive = 1.0
     """s: shortest ramp from the present pose to the show's start pose, and to the rest pose."""
     ramp_speed: Positive = 1.0

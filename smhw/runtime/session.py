@@ -43,6 +43,7 @@ from smhw.model.controller import Controller
 from smhw.model.generate import default_duration
 from smhw.model.recording import RecordingError
 from smhw.model.targets import Target
+from smhw.realtime import PRIORITY_MAX, RealtimeScheduling
 from smhw.runtime.buses import BusTarget, Link, LockStep, Outcome, clock_for, open_links
 from smhw.runtime.checks import (
     PATIENCE,
@@ -161,6 +162,10 @@ class PlayResult:
     not the host's."""
     ramp_cut: bool = False
     """The ramp to rest ended early: no servo was left answering (a lost adapter, a brown-out)."""
+    priority: int = 0
+    """The real-time priority (SCHED_FIFO) the loop ran at; 0: the normal scheduler."""
+    priority_refused: str | None = None
+    """Why the real-time priority asked for was not set."""
 
     @property
     def clamps(self) -> int:
@@ -220,6 +225,7 @@ class Session:
         checks: Sequence[Check] | None = None,
         clock: Clock | None = None,
         pace: float = 0.0,
+        priority: int | None = None,
     ) -> None:
         self.puppet = puppet
         self.body = puppet.body
@@ -228,6 +234,14 @@ class Session:
         if not (math.isfinite(self.rate) and 0 < self.rate <= 2000):
             raise ConfigError(f"the cycle rate must be within (0, 2000] Hz, not {rate}", key="--rate")
         self.dt = 1.0 / self.rate
+        self.priority = self.spec.priority if priority is None else priority
+        if not 0 <= self.priority <= PRIORITY_MAX:
+            raise ConfigError(
+                f"the real-time priority must be 0 (normal scheduling) or 1..{PRIORITY_MAX}, not {priority}",
+                key="--priority",
+            )
+        self.priority_refused: str | None = None
+        """Why the real-time priority asked for was not set (the show ran with the normal scheduler)."""
         self.checks = list(STARTUP_CHECKS if checks is None else checks)
         self.jmap = JointMap(self.body, puppet.servos)
         self.limiter = GoalLimiter(self.jmap)
@@ -551,10 +565,15 @@ class Session:
         if not self._started:
             raise RuntimeError("start() first")
         pacer = GcPacer(self.clock.realtime)
+        scheduling = RealtimeScheduling(0 if self._virtual else self.priority)
         try:
             check_duration(duration, self.clock)  # torque is on: a refusal must end torque-safe too
             self._prepare(targets, duration, record, hooks)
             pacer.begin()
+            scheduling.begin([threading.get_native_id(), *self.lockstep.thread_ids()])
+            if scheduling.refused:
+                self.priority_refused = scheduling.refused
+                log.warning("%s; the show runs with the normal scheduler", scheduling.refused)
             while self.phase != "done":
                 k = self.ticker.wait()
                 self.cycle(k)
@@ -572,6 +591,7 @@ class Session:
                 self._safe_end()
             raise
         finally:
+            scheduling.end()
             pacer.end()
             self.ticker.finish()
             if self.recorder is not None:
@@ -1076,6 +1096,8 @@ class Session:
             recording_error=self.recording_error,
             virtual=self._virtual,
             ramp_cut=self._ramp_cut,
+            priority=0 if self._virtual or self.priority_refused else self.priority,
+            priority_refused=self.priority_refused,
         )
 
     def close(self) -> None:
@@ -1175,6 +1197,7 @@ def play(
     hooks: Sequence[CycleHook] = (),
     handle_signals: bool = True,
     clock: Clock | None = None,
+    priority: int | None = None,
 ) -> PlayResult:
     """Run a show on a puppet from start to a torque-safe end; returns its summary.
 
@@ -1188,7 +1211,7 @@ def play(
     check_duration(duration)  # a bad length too; an endless one needs the clock, below
     if record is not None and not Path(record).parent.is_dir():
         raise ConfigError(f"{record}: its directory does not exist", key="--record")
-    session = Session(puppet, buses, rate=rate, checks=checks, clock=clock, pace=pace)
+    session = Session(puppet, buses, rate=rate, checks=checks, clock=clock, pace=pace, priority=priority)
     try:
         check_duration(duration, session.clock)  # before any torque
         with interrupt_handlers(session) if handle_signals else contextlib.nullcontext():

@@ -78,7 +78,8 @@ def print_summary(result: PlayResult, console: Console) -> None:
         f"overruns {t.overruns} ({100 * t.overrun_fraction:.2f} %), "
         f"period error p50 {t.p50_error * ms:.3f} ms, p99 {t.p99_error * ms:.3f} ms, "
         f"worst {t.max_error * ms:.3f} ms; work per cycle mean {t.mean_work * ms:.2f} ms, "
-        f"max {t.max_work * ms:.2f} ms",
+        f"max {t.max_work * ms:.2f} ms"
+        + (f"; real-time priority {result.priority} (SCHED_FIFO)" if result.priority else ""),
         f"faults {len(result.faults)}, clamped goals {result.clamps}, "
         f"{_retries(result)}"
         + (f", slow reads postponed {result.slow_postponed} times" if result.slow_postponed else "")
@@ -91,6 +92,9 @@ def print_summary(result: PlayResult, console: Console) -> None:
         console.print(f"[red bold]torque off NOT acknowledged by: {names}: switch their power off[/]")
     if result.recording_error:
         console.print(f"[red bold]recording:[/] {result.recording_error}")
+    if result.priority_refused:
+        refused = result.priority_refused
+        console.print(f"[yellow]warning:[/] {refused}; the show ran with the normal scheduler")
     for f in result.findings:
         console.print(f"[yellow]start-up warning:[/] {f}")
     for line in fault_lines(result.faults):
