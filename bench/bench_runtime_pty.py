@@ -1,7 +1,7 @@
 """Runtime benchmark 1: the fixed-rate loop at 500 Hz over ``smhw sim serve``'s pseudo-terminal.
 
     .venv/bin/python bench/bench_runtime_pty.py [--rate 500] [--seconds 30] [--baud 1000000]
-        [--slow-every 50] [--spin 0.0003]
+        [--slow-every 50] [--spin 0.0003] [--priority 0]
 
 The hardware path end to end: ``smhw sim serve`` serves simulated servos on a pty in real time
 (wire timing included), and the runtime drives them exactly as it drives a USB adapter: the
@@ -31,6 +31,7 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -39,6 +40,7 @@ import numpy as np
 
 from smhw.drivers import ServoBus, open_bus
 from smhw.model.targets import Target
+from smhw.realtime import RealtimeScheduling
 from smhw.runtime import load_puppet, play
 from smhw.runtime.clock import SPIN_S, MonotonicClock
 from smhw.runtime.gcpause import GcPacer
@@ -95,13 +97,18 @@ def floor(url: str, seconds: float) -> np.ndarray:
     return np.array(out)
 
 
-def paced_floor(url: str, seconds: float, rate: float, spin: float) -> TimingSummary:
-    """The bare driver's SYNC_READ + SYNC_WRITE once per cycle on the runtime's schedule."""
+def paced_floor(url: str, seconds: float, rate: float, spin: float, priority: int) -> TimingSummary:
+    """The bare driver's SYNC_READ + SYNC_WRITE once per cycle on the runtime's schedule (and at
+    the runtime's real-time priority)."""
     with bare_bus(url) as (bus, ids):
         clock = MonotonicClock(spin)
         ticker = Ticker(clock, 1.0 / rate)
         pacer = GcPacer(True)
         pacer.begin()
+        scheduling = RealtimeScheduling(priority)
+        scheduling.begin([threading.get_native_id()])
+        if scheduling.refused:
+            raise SystemExit(scheduling.refused)
         try:
             end = clock.now() + seconds
             while clock.now() < end:
@@ -110,6 +117,7 @@ def paced_floor(url: str, seconds: float, rate: float, spin: float) -> TimingSum
                 pacer.idle(ticker.deadline(k + 1) - clock.now())
             ticker.finish()
         finally:
+            scheduling.end()
             pacer.end()
     return ticker.summary()
 
@@ -129,12 +137,28 @@ def main() -> int:
     ap.add_argument(
         "--spin", type=float, default=SPIN_S, help="runtime.spin: s of busy-waiting before each deadline"
     )
+    ap.add_argument(
+        "--priority",
+        type=int,
+        default=0,
+        help="runtime.priority for the loop, the paced floor and the server (SCHED_FIFO; 0: normal)",
+    )
     args = ap.parse_args()
     smhw = str(Path(sys.executable).with_name("smhw"))
     servos = [a for sid, m in MODELS.items() for a in ("--servo", f"{sid}={m}")]
     with tempfile.TemporaryDirectory() as tmp:
         server = subprocess.Popen(
-            [smhw, "sim", "serve", *servos, "--baud", str(args.baud), "--quiet"],
+            [
+                smhw,
+                "sim",
+                "serve",
+                *servos,
+                "--baud",
+                str(args.baud),
+                "--quiet",
+                "--priority",
+                str(args.priority),
+            ],
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
             text=True,
@@ -146,7 +170,9 @@ def main() -> int:
                 raise RuntimeError("smhw sim serve did not start")
             pty = server.stdout.readline().strip()
             bare = floor(f"dynamixel://{pty}?baud={args.baud}", min(10.0, args.seconds))
-            paced = paced_floor(f"dynamixel://{pty}?baud={args.baud}", args.seconds, args.rate, args.spin)
+            paced = paced_floor(
+                f"dynamixel://{pty}?baud={args.baud}", args.seconds, args.rate, args.spin, args.priority
+            )
             os.environ["SMHW_CONFIG_DIR"] = tmp  # no calibration file of the user's
             config = Path(tmp) / "arm.toml"
             text = ARM.read_text().replace(
@@ -164,7 +190,10 @@ def main() -> int:
                 duration=args.seconds,
                 record=record,
                 handle_signals=False,
+                priority=args.priority,
             )
+            if result.priority_refused:
+                raise SystemExit(result.priority_refused)
             wall = time.perf_counter() - t0
             rows = record.read_text().splitlines()
         finally:
@@ -192,7 +221,8 @@ def main() -> int:
     row(
         f"cycles (ramp in, {args.seconds:g} s show, ramp to rest) at {args.rate:g} Hz, 4 servos at "
         f"{args.baud / 1e6:g} Mbps, slow registers every {args.slow_every} cycles, "
-        f"spin {args.spin * ms:g} ms",
+        f"spin {args.spin * ms:g} ms"
+        + (f", real-time priority {args.priority} (loop and server)" if args.priority else ""),
         "-",
         f"{t.cycles} in {wall:.1f} s",
     )
