@@ -101,6 +101,18 @@ def _params(args: argparse.Namespace) -> dict[str, float]:
     return out
 
 
+def _check_params(program: Program, params: dict[str, float]) -> None:
+    """A name given with --set that the program does not declare is an error about --set."""
+    from smhw.errors import ConfigError
+    from smhw.textsource import suggest
+
+    declared = [p.name for p in program.params]
+    for name in params:
+        if name not in declared:
+            hint = suggest(name, declared, "its parameters")
+            raise ConfigError(f"{program.path} has no parameter {name!r}; {hint}", key="--set")
+
+
 def _body(config: str) -> tuple[Body, float]:
     """The body of a body config or of a puppet config, and the control rate to run it at offline."""
     from smhw.bundled import resolve_config
@@ -126,6 +138,7 @@ def run(args: argparse.Namespace) -> int:
     program = load_program(args.program or default_program(args.config))
     world_spec = load_world(args.world) if args.world else WorldSpec()
     params = _params(args)
+    _check_params(program, params)
     if args.bus:
         return _on_bus(args, program, world_spec, params)
     body, rate = _body(args.config)

@@ -61,7 +61,8 @@ def test_biped_offline_uses_its_body(capsys: pytest.CaptureFixture[str]) -> None
     ("args", "words"),
     [
         (["--set", "cycle"], ["--set: 'cycle' is not NAME=VALUE"]),
-        (["--set", "stpes=3"], ["unknown parameter 'stpes'", "did you mean 'steps'"]),
+        (["--set", "stpes=3"], ["--set: ", "walk.smp has no parameter 'stpes'", "did you mean 'steps'"]),
+        (["--set", "xyz=1"], ["--set: ", "no parameter 'xyz'", "parameters are: cycle, quick, speed, steps"]),
         (["--steps", "0"], ["--steps: must be at least 1"]),
         (["--speed", "9"], ["--speed: must be within 0.2-3"]),
     ],
