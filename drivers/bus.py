@@ -85,12 +85,16 @@ class _ReadPlan:
     entries: list[_ReadEntry]
     label: str
     ids: list[int]
-    requests: list[tuple[int, int, int]]
+    requests: tuple[tuple[int, int, int], ...]
     """(servo, address, length) of each entry: what :meth:`ServoBus._xfer_group_read` is asked."""
-    health: list[ServoHealth]
     by_id: dict[int, _ReadEntry]
     first: list[tuple[int, int, int, Callable[[bytes], int]]]
     """(servo, offset, end, decoder) of each entry's first register: a one-register read's values."""
+    checks: list[tuple[int, int, ServoHealth]]
+    """(servo, length, health) of each entry: what the healthy case of a reply is checked against."""
+    fast: bool | None = None
+    """:meth:`ServoBus._fast_read_ok` of the plan's servos, once asked (it changes only when a
+    servo is identified again, which drops the plans)."""
 
 
 @dataclass
@@ -319,10 +323,13 @@ class ServoBus(ABC):
             protocol=self._protocol_of(model),
             firmware_minor=minor,
         )
+        old = self._info.get(servo)
         self._info[servo] = info
         if model is not None and self._models.get(servo) is not model:
             self._models[servo] = model
             self._forget_plans()
+        elif old is None or old.firmware != firmware or old.model is not model:
+            self._forget_plans()  # a plan holds whether its servos' firmware has fast reads
         return info
 
     def _protocol_of(self, model: ServoModel | None) -> str:
@@ -602,10 +609,10 @@ class ServoBus(ABC):
             entries,
             label,
             [e.id for e in entries],
-            [(e.id, e.address, e.length) for e in entries],
-            [self._health_of(e.id) for e in entries],
+            tuple((e.id, e.address, e.length) for e in entries),
             {e.id: e for e in entries},
             [(e.id, *e.fields[0][1:]) for e in entries],
+            [(e.id, e.length, self._health_of(e.id)) for e in entries],
         )
 
     def _plan_write(self, register: str, ids: tuple[int, ...]) -> _WritePlan:
@@ -632,19 +639,22 @@ class ServoBus(ABC):
 
     def _group_read(self, plan: _ReadPlan, label: str, result: GroupRead[Any]) -> dict[int, bytes]:
         """Run the group read with retries of the servos that failed; fills result.failures."""
-        replies = self._xfer_group_read(plan.requests, self._fast_read_ok(plan.ids))
+        fast = plan.fast
+        if fast is None:
+            fast = plan.fast = self._fast_read_ok(plan.ids)
+        replies = self._xfer_group_read(plan.requests, fast)
         got: dict[int, bytes] = {}
         pending = []
-        for entry, health in zip(plan.entries, plan.health, strict=True):  # the healthy case, in short
+        for servo, length, health in plan.checks:  # the healthy case, in short
             health.transactions += 1
-            reply = replies.get(entry.id)
+            reply = replies.get(servo)
             if reply is not None and not isinstance(reply, Fail):
                 data, status = reply
-                if not status and len(data) >= entry.length:
+                if not status and len(data) >= length:
                     health.consecutive_failures = 0
-                    got[entry.id] = data
+                    got[servo] = data
                     continue
-            pending.append(entry.id)
+            pending.append(servo)
         if pending:
             self._group_read_rest(plan, label, result, replies, pending, got)
         return got

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import contextlib
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any, ClassVar, cast
 
 from dynamixel_sdk import robotis_def as rd
@@ -63,6 +64,38 @@ BROADCAST_SLOT_MS = 3.0
 allowance: replies come in ID order, a later ID answering later)."""
 
 
+SYNC_READ_CACHE = 256
+"""How many group reads' requests a bus keeps (a control loop uses a few, over and over)."""
+
+
+@dataclass(frozen=True)
+class _SyncRead:
+    """A Protocol 2.0 (FAST_)SYNC_READ worked out once."""
+
+    ids: bytes
+    """The servos, in request order (bytes: what the fast path's kernels take)."""
+    length: int
+    fast: bool
+    packet: bytes
+    """The request, built by smhw.protocol's codec."""
+
+
+_UNPLANNED = _SyncRead(b"", 0, False, b"")
+"""Marks a group read not yet worked out (None is a worked-out BULK_READ)."""
+
+
+def _plan_sync_read(requests: Sequence[tuple[int, int, int]], fast: bool) -> _SyncRead | None:
+    """The SYNC_READ of ``requests`` when every servo's range is the same; None: a BULK_READ."""
+    layouts = {(address, length) for _, address, length in requests}
+    if len(layouts) != 1:
+        return None
+    ((address, length),) = layouts
+    ids = [servo for servo, _, _ in requests]
+    instruction = rd.INST_FAST_SYNC_READ if fast else rd.INST_SYNC_READ
+    params = dxl2.sync_read_params(address, length, ids)
+    return _SyncRead(bytes(ids), length, fast, dxl2.encode_instruction(rd.BROADCAST_ID, instruction, params))
+
+
 class DynamixelBus(ServoBus):
     """A chain of Dynamixel servos on one port, Protocol 2.0 (default) or 1.0."""
 
@@ -91,14 +124,28 @@ class DynamixelBus(ServoBus):
             raise BusError(f"fast_sync_read must be auto, on or off, not {fast_sync_read!r}")
         super().__init__(transport, **common)
         self.protocol_version = protocol
-        self.fast_sync_read = fast_sync_read
+        self._fast_sync_read = fast_sync_read
         self.max_id = 252 if protocol == 2 else 253
         self.ph: Any = Protocol2Handler() if protocol == 2 else Protocol1PacketHandler()
-        self._sync_read_packets: dict[tuple[int, int, tuple[int, ...], bool], bytes] = {}
+        self._sync_reads: dict[tuple[tuple[tuple[int, int, int], ...], bool], _SyncRead | None] = {}
+        """Protocol 2.0 group reads by their requests: a SYNC_READ's request worked out once (None:
+        the servos' address ranges differ, a BULK_READ)."""
 
     @property
     def protocol(self) -> str:
         return "dxl2" if self.protocol_version == 2 else "dxl1"
+
+    @property
+    def fast_sync_read(self) -> str:
+        """``auto``, ``on`` or ``off``: whether group reads use FAST_SYNC_READ (the URL option)."""
+        return self._fast_sync_read
+
+    @fast_sync_read.setter
+    def fast_sync_read(self, mode: str) -> None:
+        if mode not in ("auto", "on", "off"):
+            raise BusError(f"fast_sync_read must be auto, on or off, not {mode!r}")
+        self._fast_sync_read = mode
+        self._forget_plans()  # each read plan holds the answer for its servos
 
     # -- helpers ---------------------------------------------------------------------------------
     def _p2(self) -> bool:
@@ -229,11 +276,15 @@ class DynamixelBus(ServoBus):
             port.expect(total, len(lengths))
             port.fill(total)
             return collect(lambda: self.ph.rxPacket(port), port, lengths, P1_LAYOUT)
-        layouts = {(address, length) for _, address, length in requests}
+        key = (tuple(requests), fast)
+        sync = self._sync_reads.get(key, _UNPLANNED)
+        if sync is _UNPLANNED:
+            if len(self._sync_reads) >= SYNC_READ_CACHE:
+                self._sync_reads.clear()
+            sync = self._sync_reads[key] = _plan_sync_read(requests, fast)
+        if sync is not None:
+            return self._sync_read(sync)
         ids = [servo for servo, _, _ in requests]
-        if len(layouts) == 1:
-            ((address, length),) = layouts
-            return self._sync_read(ids, address, length, fast)
         param = []
         for servo, address, length in requests:
             param += (servo, address & 0xFF, address >> 8, length & 0xFF, length >> 8)
@@ -249,19 +300,13 @@ class DynamixelBus(ServoBus):
         port.fill(total)
         return collect(lambda: self.ph.rxPacket(port, False), port, lengths, P2_LAYOUT)
 
-    def _sync_read(self, ids: list[int], address: int, length: int, fast: bool) -> dict[int, Reply | Fail]:
-        """Protocol 2.0 (FAST_)SYNC_READ: the request is built once per layout and ID list; a
-        healthy reply train is filed by :func:`dxl2_status_train`, anything else by the SDK."""
+    def _sync_read(self, sync: _SyncRead) -> dict[int, Reply | Fail]:
+        """Protocol 2.0 (FAST_)SYNC_READ: a healthy reply train is filed by
+        :func:`dxl2_status_train`, anything else by the SDK."""
         port = self.port
-        key = (address, length, tuple(ids), fast)
-        packet = self._sync_read_packets.get(key)
-        if packet is None:
-            instruction = rd.INST_FAST_SYNC_READ if fast else rd.INST_SYNC_READ
-            params = dxl2.sync_read_params(address, length, ids)
-            packet = dxl2.encode_instruction(rd.BROADCAST_ID, instruction, params)
-            self._sync_read_packets[key] = packet
-        port.send(packet)
-        if fast:
+        ids, length = sync.ids, sync.length
+        port.send(sync.packet)
+        if sync.fast:
             return self._fast_reply(ids, length, "FAST_SYNC_READ")
         total = len(ids) * (P2_STATUS_OVERHEAD + length)
         port.expect(total, len(ids))

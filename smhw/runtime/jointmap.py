@@ -17,6 +17,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -144,9 +145,11 @@ class GoalLimiter:
         self.last = np.zeros(len(jmap), dtype=np.int64)
         """The goal last written to each servo (ticks)."""
         self.counts = ClampCounts.zeros(len(jmap))
-        self._steps: dict[float, tuple[I64, I64]] = {}
-        """Velocity limit (ticks per cycle) and its negative, by cycle length: the measured cycle
-        length takes a few values a last bit apart, over and over."""
+        self._steps: dict[float, I64] = {}
+        """Velocity limit (ticks per cycle) by cycle length: the measured cycle length takes a few
+        values a last bit apart, over and over."""
+        self._every = np.ones(len(jmap), dtype=bool)
+        """The ``active`` mask of a cycle in which no servo has failed."""
 
     def reset(self, ticks: I64 | F64) -> I64:
         """Start from the present positions; returns the first goals (pulled into the safe range)."""
@@ -163,31 +166,53 @@ class GoalLimiter:
         limit. For the same reason a finite goal is brought within one tick of the range before
         the cast (beyond 9.2e18 ticks the cast overflows too); it still counts as clamped."""
         jm = self.jmap
-        finite = np.isfinite(want)
-        if not finite.all():
-            want = np.where(finite, want, self.last)
-            self.counts.range += ~finite if active is None else ~finite & active
-        wanted = np.rint(np.minimum(np.maximum(want, jm.lo - 1), jm.hi + 1)).astype(np.int64)
-        # np.clip(x, lo, hi) is minimum(maximum(x, lo), hi); the ufuncs skip its Python wrapper
-        in_range = np.minimum(np.maximum(wanted, jm.lo), jm.hi)
         steps = self._steps.get(dt)
         if steps is None:
-            step = np.maximum(1, np.floor(jm.max_ticks_per_s * dt)).astype(np.int64)
             if len(self._steps) >= STEP_CACHE:
                 self._steps.clear()
-            steps = self._steps[dt] = (-step, step)
-        move = in_range - self.last
-        limited = np.minimum(np.maximum(move, steps[0]), steps[1])
-        goal = np.minimum(np.maximum(self.last + limited, jm.lo), jm.hi)
-        if active is not None:
-            goal = np.where(active, goal, self.last)
-            self.counts.range += (in_range != wanted) & active
-            self.counts.velocity += (limited != move) & active
-        else:
-            self.counts.range += in_range != wanted
-            self.counts.velocity += limited != move
+            steps = self._steps[dt] = np.maximum(1, np.floor(jm.max_ticks_per_s * dt)).astype(np.int64)
+        goal = np.empty(len(self.last), dtype=np.int64)
+        _limit(
+            np.asarray(want, dtype=np.float64),
+            self.last,
+            jm.lo,
+            jm.hi,
+            steps,
+            self._every if active is None else active,
+            self.counts.range,
+            self.counts.velocity,
+            goal,
+        )
         self.last = goal
         return goal
+
+
+@numba.njit(cache=True, nogil=True)
+def _limit(
+    want: F64, last: I64, lo: I64, hi: I64, step: I64, active: BOOL, ranged: I64, sped: I64, goal: I64
+) -> None:  # pragma: no cover  (compiled: coverage cannot see inside)
+    """:meth:`GoalLimiter.__call__`'s work, servo by servo, into ``goal`` and the two clamp counts.
+
+    Compiled because it runs every cycle on a few to a few dozen servos, where a dozen numpy calls
+    cost ten times the arithmetic; each step is the same float and integer operation as numpy's
+    (no fast-math), so the goals are bit for bit those of the array version."""
+    for i in range(want.shape[0]):
+        if not active[i]:
+            goal[i] = last[i]
+            continue
+        w = want[i]
+        if not np.isfinite(w):
+            w = float(last[i])
+            ranged[i] += 1
+        wanted = np.int64(np.rint(min(max(w, lo[i] - 1), hi[i] + 1)))
+        in_range = min(max(wanted, lo[i]), hi[i])
+        move = in_range - last[i]
+        limited = min(max(move, -step[i]), step[i])
+        goal[i] = min(max(last[i] + limited, lo[i]), hi[i])
+        if in_range != wanted:
+            ranged[i] += 1
+        if limited != move:
+            sped[i] += 1
 
 
 def minimum_jerk(u: float) -> float:
