@@ -105,6 +105,8 @@ class Controller:
         self._val = np.zeros(w)
         self._yb = np.zeros((n, 12))
         self._ya = np.zeros((n, 12))
+        self._row_len = 1 + 3 * sum(1 for c in body.chains if c.cartesian) + n
+        """The length of a :meth:`record_row` (asked for every cycle of a show)."""
         self.reset(t, pose)
 
     # ---- set-up ------------------------------------------------------------------------------
@@ -280,8 +282,7 @@ class Controller:
 
     def record_row(self) -> F64:
         """The current output as one row of :func:`smhw.model.recording.model_columns`."""
-        n_end = sum(1 for c in self.body.chains if c.cartesian)
-        out = np.zeros(1 + 3 * n_end + self.packed.n_joints)
+        out = np.zeros(self._row_len)
         kernel.record_row(self._t, *self._static(), self.y, self._yb, self._ya, self._work, out)
         return out
 

@@ -295,18 +295,17 @@ class LockStep:
 
     def run(self, fn: Callable[[Link], T]) -> list[Outcome[T]]:
         """``fn(link)`` on every link; never raises, each outcome holds the value or the error."""
-        outcomes: list[Outcome[T]] = [Outcome() for _ in self.links]
         if not self.threaded:
             self.clock.sync()
-            for link, out in zip(self.links, outcomes, strict=True):
-                _call(fn, link, out)
-            return outcomes
+            return [_outcome(fn, link) for link in self.links]
+        outcomes: list[Outcome[T]] = [Outcome() for _ in self.links]
         done = threading.Semaphore(0)
         for jobs, link, out in zip(self._jobs, self.links, outcomes, strict=True):
 
             def job(link: Link = link, out: Outcome[T] = out) -> None:
                 try:
-                    _call(fn, link, out)
+                    got = _outcome(fn, link)
+                    out.value, out.error = got.value, got.error
                 finally:
                     done.release()
 
@@ -324,11 +323,11 @@ class LockStep:
         self._threads.clear()
 
 
-def _call(fn: Callable[[Link], T], link: Link, out: Outcome[T]) -> None:
+def _outcome(fn: Callable[[Link], T], link: Link) -> Outcome[T]:
     try:
-        out.value = fn(link)
+        return Outcome(fn(link))
     except Exception as exc:  # reported to the loop, which decides; never kills a worker
-        out.error = exc
+        return Outcome(error=exc)
 
 
 def _work(jobs: queue.SimpleQueue[Callable[[], None] | None]) -> None:

@@ -97,7 +97,7 @@ class JointMap:
         out: F64 = self.tick0 + self.ticks_per_rad * s
         return out
 
-    def angles(self, ticks: F64) -> F64:
+    def angles(self, ticks: F64 | I64) -> F64:
         """Ticks -> servo angles (rad)."""
         out: F64 = (ticks - self.tick0) / self.ticks_per_rad
         return out

@@ -251,6 +251,9 @@ class Session:
         per-bus tables of the servos still in the show (``_live``) in step."""
         self.ticks = np.zeros(n)
         self.fresh = np.zeros(n, dtype=bool)
+        self._all_fresh = False
+        """Every servo's position was read this cycle (the usual cycle: masks by :attr:`fresh` are
+        all-true and skipped)."""
         self.age = np.zeros(n, dtype=np.int64)
         """Cycles since each servo's position was last read."""
         self.worst = np.zeros(n)
@@ -677,7 +680,7 @@ class Session:
         self._track(self.phase == "show")
         active = self.active if self._some_failed else None  # None: every servo, in short
         goals = self.limiter(self.jmap.ticks(angles), max(elapsed, self.dt), active)
-        self._prev_goal_angles = self.jmap.angles(goals.astype(float))
+        self._prev_goal_angles = self.jmap.angles(goals)
         goal_list = goals.tolist()
         writes = self.lockstep.run(lambda link: self._write(link, goal_list))
         for link, out in zip(self._links, writes, strict=True):
@@ -919,8 +922,14 @@ class Session:
     def _take_reads(self, reads: Sequence[Outcome[_Read]], k: int) -> None:
         wd = self.watchdog
         assert wd is not None
-        self.fresh[:] = False
-        self.age += k - self._k_read  # cycles skipped by an overrun count as time without news
+        self._all_fresh = usual = not self._some_failed and all(
+            out.value is not None and not out.value.alarms and len(out.value.positions) == len(link.ids)
+            for link, out in zip(self._links, reads, strict=True)
+        )
+        """The usual cycle: every servo answered, none flagged an alarm (its ticks filed at once)."""
+        if not usual:
+            self.fresh[:] = False
+            self.age += k - self._k_read  # cycles skipped by an overrun count as time without news
         self._k_read = k
         whole: list[NDArray[np.intp]] = []
         """Buses whose every servo still in the show answered without an alarm: filed at once."""
@@ -941,11 +950,12 @@ class Session:
                 self._take_positions(link, value, k)
             if value.slow is not None:
                 self._take_slow(link, value.slow)
-        if whole:
-            if len(whole) == len(self._links) and not self._some_failed:
-                index = self._every  # the usual cycle: every servo answered
-            else:
-                index = whole[0] if len(whole) == 1 else np.concatenate(whole)
+        if usual:
+            self.ticks[self._every] = ticks
+            self.fresh.fill(True)
+            self.age.fill(0)
+        elif whole:
+            index = whole[0] if len(whole) == 1 else np.concatenate(whole)
             self.ticks[index] = ticks
             self.fresh[index] = True
             self.age[index] = 0
@@ -1027,12 +1037,16 @@ class Session:
     def _track(self, in_show: bool) -> None:
         if not in_show or self._prev_goal_angles is None:
             return
-        read = self.fresh & self.active if self._some_failed else self.fresh
-        err = np.where(read, np.abs(self._measured - self._prev_goal_angles), 0.0)
+        err = np.abs(self._measured - self._prev_goal_angles)
+        if not self._all_fresh or self._some_failed:  # one may have failed in this cycle's slow read
+            read = self.fresh & self.active if self._some_failed else self.fresh
+            err = np.where(read, err, 0.0)
         np.maximum(self.worst, err, out=self.worst)
 
     def _joint_fresh(self) -> BOOL:
         """Driven joints whose servo was read this cycle."""
+        if self._all_fresh:
+            return self.jmap.driven
         if self._joint_servo is not None:
             one: BOOL = self.jmap.driven & self.fresh[self._joint_servo]
             return one
