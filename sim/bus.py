@@ -64,8 +64,8 @@ class _Burst:
         self.data = data
         self.bt = bt
         self.taken = 0
-        self.size = len(data)
-        self.end = start + self.size * bt
+        self.size = size = len(data)
+        self.end = start + size * bt
 
     def arrived(self, t: float) -> int:
         """How many bytes (from the beginning) have arrived by ``t``."""

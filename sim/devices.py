@@ -8,6 +8,7 @@ and error codes. Parsing and encoding are the device halves of :mod:`smhw.protoc
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
+from itertools import repeat
 from typing import TYPE_CHECKING, NamedTuple, Protocol
 
 from smhw.protocol import ProtocolError, dxl1, dxl2, feetech
@@ -266,8 +267,9 @@ class Dxl2Device:
                 return []
             if inst in (I2.SYNC_READ, I2.FAST_SYNC_READ):
                 address, length, ids = dxl2.parse_sync_read(params)
-                reads = [(sid, address, length) for sid in ids]
-                lengths = (length,) * len(ids)
+                n = len(ids)
+                reads = list(zip(ids, repeat(address, n), repeat(length, n), strict=True))
+                lengths = (length,) * n
             else:
                 reads = dxl2.parse_bulk_read(params)
                 lengths = tuple([length for _, _, length in reads])

@@ -21,6 +21,7 @@ import enum
 import math
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
+from typing import Any
 
 from smhw.protocol.fields import ByteOrder, pack_raw, unpack_raw
 from smhw.servos import Register, ServoModel
@@ -521,7 +522,7 @@ class SimServo:
             if length > 0 and address >= 0 and end <= self._size and (address >= hi or end <= lo):
                 names = self._plain_reads[address, length] = self._live_overlapping(address, length)
         if names is not None:  # plain memory, the usual read (what _targets gives as a range)
-            if names and not self._fresh.issuperset(names):
+            if names:  # (after a step, none is fresh)
                 self._publish(names)
             return bytes(self.mem[address : address + length])
         targets = self._targets(address, length)
@@ -579,13 +580,13 @@ class SimServo:
             # :meth:`check_write` and :meth:`apply` for one whole register, the usual write
             if not codec.writable:
                 return Refusal.ACCESS
-            reg, name = codec.reg, codec.name
+            name = codec.name
             signed = codec.signed
             if signed is None:
                 value = codec.decode(data, self.model.byteorder)
             else:
                 value = int.from_bytes(data, "little", signed=signed)
-            refusal = self._validate(reg, value, {name: value})
+            refusal = self._validate(codec.reg, value, {name: value})
             if refusal is not None:
                 return refusal
             values = self._values
@@ -593,14 +594,14 @@ class SimServo:
             if old is None:
                 old = self.get(name)
             if signed is None:
-                self._store(reg, value)
+                self._store(codec.reg, value)
             else:  # _store, inline: the bytes received are the value's encoding
                 self.mem[codec.start : codec.stop] = data
                 values[name] = value
                 if name in self._derived_from:
                     self._underive()
             if codec.eeprom and self._persist_eeprom():
-                span = slice(reg.address, reg.address + reg.size)
+                span = slice(codec.start, codec.stop)
                 self.image[span] = self.mem[span]
             self._on_write(name, old, value)
             self._fresh.clear()
@@ -692,74 +693,75 @@ class SimServo:
         remaining = t - self.t
         d = self._derived or self._derive()
         velocity_mode = d.velocity_mode  # registers and supply: fixed until t
-        voltage, top = self._top_speed_at
-        if voltage != self.supply_voltage:
-            top = self.top_speed
-        top_floor = 1e-9 if top < 1e-9 else top  # max(top, 1e-9)
+        top = top_floor = -1.0  # the top speed, worked out at the first step that needs it
         f = self.follower
         # the state the steps update, in locals (written back at the end)
-        now, actual, velocity, output, temperature = (
-            self.t,
-            self.actual,
-            self.shaft_velocity,
-            self.output,
-            self.temperature,
-        )
+        now = self.t
+        actual = self.actual
+        velocity = self.shaft_velocity
+        output = self.output
+        temperature = self.temperature
         still = False
+        torque, held, ready_at = d.torque, self.held, self.ready_at  # fixed but for a shutdown
         while remaining > 1e-12:
-            torque = d.torque
-            booted = now >= self.ready_at
-            held = self.held
+            booted = now >= ready_at
             short = False
-            # at rest on the goal: a rest step that leaves the shaft as it is
-            resting = (
-                torque
-                and booted
+            # physics: the trajectory point, the shaft, the motor output
+            if not torque:
+                dt = REST_STEP if remaining > REST_STEP else remaining
+                velocity = output = 0.0
+                f.reset(actual)
+            elif (
+                booted
                 and not held
                 and not velocity_mode
                 and not f.active
                 and velocity == 0.0
                 and f.pos - actual == 0.0
-            )
-            if torque and not resting:
+            ):  # at rest on the goal: a rest step that leaves the shaft as it is (quicker)
+                dt = REST_STEP if remaining > REST_STEP else remaining
+                f.vel = velocity = output = 0.0
+                actual = f.pos
+            else:
+                if top < 0.0:
+                    voltage, top = self._top_speed_at
+                    if voltage != self.supply_voltage:
+                        top = self.top_speed
+                    top_floor = 1e-9 if top < 1e-9 else top  # max(top, 1e-9)
                 on_profile = abs(f.pos - actual) < 1e-9
                 tracking = not velocity_mode and not held and f.peak <= top and on_profile and booted
                 if not tracking:
                     settled = not f.active and not velocity_mode and (held or on_profile) and velocity == 0.0
                     short = not settled
-            step = _STEP if short else REST_STEP
-            dt = step if step < remaining else remaining
-            # physics: the trajectory point, the shaft, the motor output
-            if resting:  # what the general case below gives, quicker
-                f.vel = velocity = output = 0.0
-                actual = f.pos
-            elif not torque or not booted:
-                velocity = output = 0.0
-                f.reset(actual)
-            else:
-                if velocity_mode:
-                    self._track_velocity(dt)
+                step = _STEP if short else REST_STEP
+                dt = step if step < remaining else remaining
+                if not booted:
+                    velocity = output = 0.0
+                    f.reset(actual)
                 else:
-                    f.step(dt)
-                if held:
-                    velocity = 0.0
-                else:
-                    gap = f.pos - actual
-                    limit = top * dt
-                    if abs(gap) > limit:
-                        move = math.copysign(limit, gap)
-                        actual += move
-                        velocity = move / dt
+                    if velocity_mode:
+                        self._track_velocity(dt)
                     else:
-                        actual = f.pos
-                        velocity = f.vel
-                # motion.output_fraction
-                u = (f.pos - actual) / _FULL_LOAD_ERROR
-                if velocity:
-                    ratio = abs(velocity) / top_floor
-                    u += math.copysign(_FRICTION + _VISCOUS * (ratio if ratio < 1.0 else 1.0), velocity)
-                u = u if u < 1.0 else 1.0
-                output = u if u > -1.0 else -1.0
+                        f.step(dt)
+                    if held:
+                        velocity = 0.0
+                    else:
+                        gap = f.pos - actual
+                        limit = top * dt
+                        if abs(gap) > limit:
+                            move = math.copysign(limit, gap)
+                            actual += move
+                            velocity = move / dt
+                        else:
+                            actual = f.pos
+                            velocity = f.vel
+                    # motion.output_fraction
+                    u = (f.pos - actual) / _FULL_LOAD_ERROR
+                    if velocity:
+                        ratio = abs(velocity) / top_floor
+                        u += math.copysign(_FRICTION + _VISCOUS * (ratio if ratio < 1.0 else 1.0), velocity)
+                    u = u if u < 1.0 else 1.0
+                    output = u if u > -1.0 else -1.0
             # heat (motion.heat) and overload timing
             steady = self.ambient + _THERMAL_RISE * output * output
             temperature = steady + (temperature - steady) * _exp(-dt / _THERMAL_TAU)
@@ -776,11 +778,12 @@ class SimServo:
             if self._overload_for >= d.overload_time:
                 live |= self._ERROR_BITS[2]
             self.live = live
-            if live & d.shutdown & ~self.latched:
+            if live and live & d.shutdown & ~self.latched:
                 self.actual = actual
                 self._shut_down(live & d.shutdown)
                 output = 0.0
                 d = self._derived or self._derive()
+                torque = d.torque
             elif (
                 not short
                 and booted
@@ -796,12 +799,10 @@ class SimServo:
                 break  # a fixed point: the steps left would repeat this one exactly
             now += dt
             remaining -= dt
-        self.actual, self.shaft_velocity, self.output, self.temperature = (
-            actual,
-            velocity,
-            output,
-            temperature,
-        )
+        self.actual = actual
+        self.shaft_velocity = velocity
+        self.output = output
+        self.temperature = temperature
         self.t = t
         self._fresh.clear()
         # (not at position 0.0: keys compare -0.0 equal to 0.0, and a step copies the sign)
@@ -973,6 +974,14 @@ class XServo(SimServo):
     REBOOT, torque on in position mode, a change to position mode, CLEAR).
     """
 
+    def __init__(self, model: ServoModel, *args: Any, **kwargs: Any) -> None:
+        goal = model.registers.get("goal_position")
+        plain = goal is not None and goal.area == "RAM" and goal.bounded_by is None
+        self._plain_goal = goal if plain else None
+        """Goal Position when a write of it alone is checked against the derived values only
+        (:meth:`_validate`)."""
+        super().__init__(model, *args, **kwargs)
+
     def _indirect_map(self) -> dict[int, int]:
         """Indirect Data address -> the address of the Indirect Address item that points it."""
         out = {}
@@ -1043,8 +1052,7 @@ class XServo(SimServo):
     def _validate(self, reg: Register, value: int, values: Mapping[str, int]) -> Refusal | None:
         # registers are checked against each other as they will be after the write: ``values``
         # (the registers this write changes) first, the memory otherwise
-        name, get = reg.name, self.get
-        if name == "goal_position" and len(values) == 1 and reg.area == "RAM" and reg.bounded_by is None:
+        if reg is self._plain_goal and len(values) == 1:
             # the usual write, Goal Position alone: the other registers are as derived
             if (reg.min is not None and value < reg.min) or (reg.max is not None and value > reg.max):
                 return Refusal.RANGE
@@ -1052,6 +1060,7 @@ class XServo(SimServo):
             if d.mode in POSITION_MODES and not d.position_min <= value <= d.position_max:
                 return Refusal.LIMIT
             return None
+        name, get = reg.name, self.get
         if reg.area == "EEPROM" and self.torque_on:
             return Refusal.ACCESS
         if name.startswith("indirect_address_"):
@@ -1119,11 +1128,12 @@ class XServo(SimServo):
         """A new profile from the present trajectory point to ``goal`` (a Goal Position write)."""
         d = self._derived or self._derive()
         target = (goal - d.homing - self._turns) * d.direction
-        bounds = self._bounds
-        if bounds[0] is not d or bounds[1] != self.supply_voltage or d.drive_mode & 0x04:
-            # (a time-based profile's bounds depend on the distance: worked out every time)
-            bounds = self._bounds = (d, self.supply_voltage, *self._profile_bounds(d, target))
-        self.follower.plan(target, bounds[2], bounds[3])
+        kept, voltage, vmax, amax = self._bounds
+        if kept is not d or voltage != self.supply_voltage:
+            vmax, amax = self._profile_bounds(d, target)
+            # (a time-based profile's bounds depend on the distance: never kept)
+            self._bounds = (None if d.drive_mode & 0x04 else d, self.supply_voltage, vmax, amax)
+        self.follower.plan(target, vmax, amax)
 
     def _profile_bounds(self, d: Derived, target: float) -> tuple[float, float]:
         """The profile's top speed and acceleration (ticks/s, ticks/s²) for a move to ``target``:
