@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import itertools
 import operator
+import struct
 import threading
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -33,11 +34,11 @@ from smhw.drivers.errors import (
     UnknownServoError,
     UnsupportedError,
 )
-from smhw.drivers.fastpath import field_decoder, field_encoder
+from smhw.drivers.fastpath import field_decoder, field_encoder, fields_decoder
 from smhw.drivers.port import DriverPort
 from smhw.drivers.results import GroupRead, ServoHealth, ServoInfo
 from smhw.drivers.url import COMMON_OPTIONS, Option
-from smhw.protocol.fields import pack_raw, unpack_raw
+from smhw.protocol.fields import ByteOrder, pack_raw, unpack_raw
 from smhw.servos import MODELS, PROTOCOL_FAMILY, Register, ServoModel, UnknownRegisterError, get_model
 from smhw.transport import Transport
 
@@ -76,6 +77,8 @@ class _ReadEntry:
     address: int
     length: int
     fields: list[tuple[str, int, int, Callable[[bytes], int]]]  # name, offset, end, decoder
+    first: Register
+    byteorder: ByteOrder
 
 
 @dataclass
@@ -92,6 +95,9 @@ class _ReadPlan:
     """(servo, offset, end, decoder) of each entry's first register: a one-register read's values."""
     checks: list[tuple[int, int, ServoHealth]]
     """(servo, length, health) of each entry: what the healthy case of a reply is checked against."""
+    batch: Callable[[bytes], tuple[int, ...]] | None
+    """A one-register read's values in one call, from the replies' data back to back in ``ids``
+    order (None: the servos' fields differ, or struct cannot decode them)."""
     fast: bool | None = None
     """:meth:`ServoBus._fast_read_ok` of the plan's servos, once asked (it changes only when a
     servo is identified again, which drops the plans)."""
@@ -456,6 +462,14 @@ class ServoBus(ABC):
             if plan.entries:
                 raw = self._group_read(plan, plan.label, result)
                 if single:
+                    if plan.batch is not None and len(raw) == len(plan.ids):  # every servo answered
+                        try:
+                            values = plan.batch(b"".join([raw[servo] for servo in plan.ids]))
+                        except struct.error:  # a reply longer than its field: one by one, below
+                            pass
+                        else:
+                            result.update(zip(plan.ids, values, strict=True))
+                            return result
                     for servo, off, end, decode in plan.first:
                         data = raw.get(servo)
                         if data is not None:
@@ -599,12 +613,16 @@ class ServoBus(ABC):
                 (r.name, r.address - start, r.address - start + r.size, field_decoder(r, model.byteorder))
                 for r in regs
             ]
-            plan.append(_ReadEntry(servo, start, length, fields))
+            plan.append(_ReadEntry(servo, start, length, fields, regs[0], model.byteorder))
         if complete:
             self._read_plans[(names, ids)] = self._read_plan(plan, "+".join(names))
         return plan
 
     def _read_plan(self, entries: list[_ReadEntry], label: str) -> _ReadPlan:
+        batch = None
+        kinds = {(e.first.size, e.first.sign, e.byteorder, len(e.fields)) for e in entries}
+        if len(kinds) == 1 and len(entries[0].fields) == 1:
+            batch = fields_decoder(entries[0].first, entries[0].byteorder, len(entries))
         return _ReadPlan(
             entries,
             label,
@@ -613,6 +631,7 @@ class ServoBus(ABC):
             {e.id: e for e in entries},
             [(e.id, *e.fields[0][1:]) for e in entries],
             [(e.id, e.length, self._health_of(e.id)) for e in entries],
+            batch,
         )
 
     def _plan_write(self, register: str, ids: tuple[int, ...]) -> _WritePlan:

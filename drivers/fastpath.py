@@ -68,6 +68,18 @@ def field_decoder(reg: Register, byteorder: ByteOrder) -> Callable[[bytes], int]
     return lambda data: reg.from_raw(unpack_raw(data, byteorder))
 
 
+def fields_decoder(
+    reg: Register, byteorder: ByteOrder, count: int
+) -> Callable[[bytes], tuple[int, ...]] | None:
+    """A function: ``count`` of the register's fields back to back -> their values, in one C call
+    (the same values as :func:`field_decoder` on each); None where struct cannot decode them."""
+    if byteorder == "little" or reg.size == 1:
+        code = _STRUCT_CODES.get((reg.size, reg.sign))
+        if code is not None:
+            return struct.Struct("<" + code * count).unpack
+    return None
+
+
 def _twos_little(data: bytes) -> int:
     """A little-endian two's-complement field (a plain function: half the cost of a partial's
     keyword call)."""
@@ -100,11 +112,7 @@ def dxl2_status_train(buf: bytes | bytearray, ids: Sequence[int], length: int) -
     k = kernels()
     if not k.dxl2_train_ok(data, bytes(ids), length, k.CRC_TABLE):
         return None
-    size = 11 + length
-    return {
-        servo: (data[pos + 9 : pos + size - 2], data[pos + 8])
-        for servo, pos in zip(ids, range(0, size * len(ids), size), strict=True)
-    }
+    return _replies(ids, _segments(f"8xB{length}s2x" * len(ids)).unpack(data))
 
 
 def dxl2_fast_train(buf: bytes | bytearray, ids: Sequence[int], length: int) -> Replies | None:
@@ -115,11 +123,19 @@ def dxl2_fast_train(buf: bytes | bytearray, ids: Sequence[int], length: int) -> 
     k = kernels()
     if not k.dxl2_fast_train_ok(data, bytes(ids), length, k.CRC_TABLE):
         return None
-    seg = length + 4
-    return {
-        servo: (data[pos + 2 : pos + 2 + length], data[pos])
-        for servo, pos in zip(ids, range(8, 8 + seg * len(ids), seg), strict=True)
-    }
+    return _replies(ids, _segments("8x" + f"Bx{length}s2x" * len(ids)).unpack(data))
+
+
+@cache
+def _segments(layout: str) -> struct.Struct:
+    """A checked reply train's (status byte, data) of each servo, cut out in one call: ``layout``
+    skips the framing and gives ``B`` (the status) then ``Ns`` (the data) per servo."""
+    return struct.Struct("<" + layout)
+
+
+def _replies(ids: Sequence[int], cut: tuple[int | bytes, ...]) -> Replies:
+    """Servo ID -> (data, status) from a train's (status, data, status, data, ...)."""
+    return dict(zip(ids, zip(cut[1::2], cut[0::2], strict=True), strict=True))  # type: ignore[arg-type]
 
 
 # -- Feetech SCS/STS ----------------------------------------------------------------------------------

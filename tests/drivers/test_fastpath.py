@@ -20,6 +20,7 @@ from smhw.drivers.fastpath import (
     feetech_status_train,
     field_decoder,
     field_encoder,
+    fields_decoder,
 )
 from smhw.drivers.feetech import FeetechBus
 from smhw.drivers.port import DriverPort
@@ -191,6 +192,14 @@ def test_field_codecs_match_the_table_rules(name: str) -> None:
             data = pack_raw(reg.to_raw(value), reg.size, model.byteorder)
             assert encode(value) == data, (reg.name, value)
             assert decode(data) == reg.from_raw(unpack_raw(data, model.byteorder)) == value, (reg.name, value)
+        # several servos' fields back to back, as a one-register group read's replies come
+        batch = fields_decoder(reg, model.byteorder, len(values))
+        if batch is not None:
+            data = b"".join(pack_raw(reg.to_raw(v), reg.size, model.byteorder) for v in values)
+            assert batch(data) == tuple(values), reg.name
+        else:  # only fields struct has no code for: sign-magnitude, big-endian, 3 bytes
+            big = model.byteorder == "big" and reg.size > 1
+            assert reg.sign == "sign_magnitude" or big or reg.size == 3, reg.name
 
 
 class Scripted(Capture):
