@@ -3,9 +3,10 @@
 Why: under the normal scheduler any other runnable thread (a browser, a camera, the simulator
 serving a pty) can take the core the loop needs at a deadline, and the loop then waits for its
 turn. A SCHED_FIFO thread runs as soon as it is runnable and keeps the core until it sleeps.
-Measured on the 500 Hz pty benchmark (bench/RESULTS.md): p99 of the period error 0.30 ms with the
-normal scheduler, 0.11 ms with both processes at priority 50 (a host that pauses the whole VM is
-not helped). It is asked for (``runtime.priority``, ``smhw play --priority``), never taken by
+Measured on the 500 Hz pty benchmark (bench/RESULTS.md): beside two CPU-bound programs,
+31.6 % of the deadlines missed with the normal scheduler, 2.6 % with the loop and the server at
+priority 50; on a quiet host p99 of the period error 0.32 -> 0.12 ms (a host that pauses the
+whole VM is not helped). It is asked for (``runtime.priority``, ``smhw play --priority``), never taken by
 default: a busy loop at real-time priority on a one-core board competes with the kernel's own
 work. The kernel's real-time throttling (by default 5 % of each second left to other tasks) keeps
 a runaway loop from freezing the machine.
