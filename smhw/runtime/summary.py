@@ -26,6 +26,11 @@ POLICIES = {
 }
 
 
+BUSY_HOST = 0.01
+"""Overruns (fraction of cycles) above which a show on hardware at normal priority is told about
+real-time priority: 1 %, above what a quiet host gives (bench/RESULTS.md)."""
+
+
 def fault_lines(events: Sequence[FaultEvent]) -> list[str]:
     """One line per fault, except that servos failing together for one reason (a pulled adapter:
     every servo of the bus, the same port error in the same cycle) share a line; the servo table
@@ -95,6 +100,12 @@ def print_summary(result: PlayResult, console: Console) -> None:
     if result.priority_refused:
         refused = result.priority_refused
         console.print(f"[yellow]warning:[/] {refused}; the show ran with the normal scheduler")
+    if not result.virtual and not result.priority and t.overrun_fraction > BUSY_HOST:
+        console.print(
+            f"[yellow]hint:[/] {100 * t.overrun_fraction:.1f} % of the deadlines were missed; if other "
+            "programs want the CPU, --priority 50 (runtime.priority) runs the loop at real-time "
+            "priority (docs/runtime.md, 'Real-time priority')"
+        )
     for f in result.findings:
         console.print(f"[yellow]start-up warning:[/] {f}")
     for line in fault_lines(result.faults):

@@ -165,3 +165,22 @@ def test_a_show_whose_priority_is_refused_runs_with_the_normal_scheduler_and_say
     reason, priority, refused = out.split("|")
     assert (reason, priority) == ("finished", "0")
     assert refused.startswith("real-time priority 20 not permitted: run as root, or give your user")
+
+
+def test_a_show_on_hardware_missing_many_deadlines_is_told_about_the_priority() -> None:
+    arm = load_puppet(ARM)
+    sims, _ = sims_for(arm)
+    _, result = run_show(arm, load_targets(REACH, arm.body), sims, duration=0.2)
+    busy = replace(result.timing, cycles=1000, overruns=25)  # 2.5 %: a host with other work
+    quiet = replace(result.timing, cycles=1000, overruns=5)
+
+    def text(**changes: object) -> str:
+        console = Console(record=True, width=300)
+        print_summary(replace(result, **changes), console)  # type: ignore[arg-type]
+        return console.export_text()
+
+    hint = "2.5 % of the deadlines were missed; if other programs want the CPU, --priority 50"
+    assert hint in text(virtual=False, timing=busy)
+    assert "--priority" not in text(virtual=False, timing=quiet)  # 0.5 %: nothing to say
+    assert "--priority" not in text(virtual=False, timing=busy, priority=50)  # already asked for
+    assert "--priority" not in text(virtual=True, timing=busy)  # the virtual clock's timing
