@@ -1,10 +1,11 @@
 """``smhw doctor``: what is wrong with this port and the servos on it, and how to fix it.
 
-Checks, in order: the port exists and can be opened for reading and writing; an FTDI adapter's
-latency timer; servos answering at a baud rate other than the expected one; two servos sharing
-an ID (on real wires their replies collide into corrupt packets; where they do not collide, one
-ping gets two replies); present voltage and temperature against each servo's own limits, and
-hardware alarms. Each finding says what to do.
+Checks, in order: the port exists and can be opened for reading and writing; an FTDI
+adapter's latency timer; whether real-time priority is permitted (an ok-level note either way);
+servos answering at a baud rate other than the expected one; two servos sharing an ID (on real wires
+their replies collide into corrupt packets; where they do not collide, one ping gets two
+replies); present voltage and temperature against each servo's own limits, and hardware alarms.
+Each finding says what to do.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from smhw.drivers.errors import BusError, PortError
 from smhw.drivers.latency import latency_timer
 from smhw.drivers.scanning import Flavor, Found, Garbled, bus_for, open_port, scan
 from smhw.drivers.serial_transport import existing_ports, port_error
+from smhw.realtime import not_permitted
 from smhw.transport import Transport
 
 Level = Literal["ok", "warning", "error"]
@@ -40,7 +42,8 @@ class Finding:
 
 
 def check_port(port: str, sysfs_root: str | Path = "/sys") -> list[Finding]:
-    """The port exists, is readable and writable, and its latency timer is low."""
+    """The port exists, is readable and writable, its latency timer is low; and whether this
+    user may run the loop at real-time priority."""
     out: list[Finding] = []
     if not os.path.exists(port):
         ports = existing_ports()
@@ -56,6 +59,11 @@ def check_port(port: str, sysfs_root: str | Path = "/sys") -> list[Finding]:
         out.append(Finding("warning", "latency", timer.advice()))
     else:
         out.append(Finding("ok", "latency", f"FTDI latency timer of {timer.device} is {timer.ms} ms"))
+    refused = not_permitted()
+    if refused is None:
+        out.append(Finding("ok", "priority", "real-time priority is permitted (smhw play --priority 50)"))
+    else:  # not a fault: only shows that must share the CPU with other programs need it
+        out.append(Finding("ok", "priority", f"real-time priority (smhw play --priority) is {refused}"))
     return out
 
 

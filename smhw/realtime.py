@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import threading
 from collections.abc import Iterable
 
 PRIORITY_MAX = 99
@@ -77,3 +78,25 @@ class RealtimeScheduling:
     @property
     def active(self) -> bool:
         return bool(self._saved)
+
+
+def not_permitted() -> str | None:
+    """Why this process may not use SCHED_FIFO (None: it may). Tried on a short-lived thread at
+    the lowest priority, so the caller's own scheduling is never touched."""
+    if not hasattr(os, "sched_setscheduler"):
+        return "this OS has no SCHED_FIFO"
+    why: list[str | None] = []
+
+    def probe() -> None:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+            why.append(None)
+        except PermissionError:
+            why.append(f"not permitted for this user: {HOW_TO_ALLOW}")
+        except OSError as exc:
+            why.append(str(exc.strerror or exc))
+
+    t = threading.Thread(target=probe, name="smhw-rt-probe")
+    t.start()
+    t.join()
+    return why[0]
