@@ -920,16 +920,17 @@ class Session:
             link.bus.sync_write(self._names[link.name][1], values)
 
     def _take_reads(self, reads: Sequence[Outcome[_Read]], k: int) -> None:
-        wd = self.watchdog
-        assert wd is not None
-        self._all_fresh = usual = not self._some_failed and all(
+        self._all_fresh = not self._some_failed and all(
             out.value is not None and not out.value.alarms and len(out.value.positions) == len(link.ids)
             for link, out in zip(self._links, reads, strict=True)
         )
-        """The usual cycle: every servo answered, none flagged an alarm (its ticks filed at once)."""
-        if not usual:
-            self.fresh[:] = False
-            self.age += k - self._k_read  # cycles skipped by an overrun count as time without news
+        if self._all_fresh:
+            self._take_all(reads, k)
+            return
+        wd = self.watchdog
+        assert wd is not None
+        self.fresh[:] = False
+        self.age += k - self._k_read  # cycles skipped by an overrun count as time without news
         self._k_read = k
         whole: list[NDArray[np.intp]] = []
         """Buses whose every servo still in the show answered without an alarm: filed at once."""
@@ -950,15 +951,29 @@ class Session:
                 self._take_positions(link, value, k)
             if value.slow is not None:
                 self._take_slow(link, value.slow)
-        if usual:
-            self.ticks[self._every] = ticks
-            self.fresh.fill(True)
-            self.age.fill(0)
-        elif whole:
+        if whole:
             index = whole[0] if len(whole) == 1 else np.concatenate(whole)
             self.ticks[index] = ticks
             self.fresh[index] = True
             self.age[index] = 0
+
+    def _take_all(self, reads: Sequence[Outcome[_Read]], k: int) -> None:
+        """The usual cycle, in short: no servo has failed, and every one answered without an alarm."""
+        wd = self.watchdog
+        assert wd is not None
+        ticks: list[int] = []
+        for link, out in zip(self._links, reads, strict=True):
+            assert out.value is not None
+            ticks += map(out.value.positions.__getitem__, link.ids)
+        self.ticks[self._every] = ticks
+        self.fresh.fill(True)
+        self.age.fill(0)
+        self._k_read = k
+        wd.last_ok[:] = [k] * len(wd.last_ok)
+        for link, out in zip(self._links, reads, strict=True):
+            assert out.value is not None
+            if out.value.slow is not None:
+                self._take_slow(link, out.value.slow)
 
     def _take_positions(self, link: Link, value: _Read, k: int) -> None:
         """Servo by servo: some did not answer, or flagged an alarm."""
@@ -998,11 +1013,13 @@ class Session:
                 values = slow.get(name)
                 if values is not None and sid in values:
                     raw = values[sid]
-                    self._failed(i, judges[check](i, raw * scale if scale else float(raw)))
+                    event = judges[check](i, raw * scale if scale else float(raw))
+                    if event is not None:  # (the usual answer, in short: no call)
+                        self._failed(i, event)
             if c.torque is not None:
                 values = slow.get(c.torque)
-                if values is not None and sid in values:
-                    self._failed(i, wd.torque(i, values[sid] != 0))
+                if values is not None and sid in values and not values[sid]:
+                    self._failed(i, wd.torque(i, False))
 
     def _bus_failed(self, link: Link, error: BaseException, what: str) -> None:
         wd = self.watchdog
