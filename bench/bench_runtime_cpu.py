@@ -23,7 +23,7 @@ import statistics
 import sys
 import tempfile
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -55,11 +55,10 @@ def canned(read: Callable[..., GroupRead[Any]]) -> Callable[..., GroupRead[Any]]
 
 
 def _frozen(value: object) -> object:
-    if isinstance(value, Mapping):
+    """A request as a dict key (concrete types: the check must cost little next to the runtime)."""
+    if type(value) is dict:
         return tuple((k, _frozen(v)) for k, v in value.items())
-    if isinstance(value, str):
-        return value
-    if isinstance(value, Sequence):
+    if type(value) is list or type(value) is tuple:
         return tuple(value)
     return value
 
