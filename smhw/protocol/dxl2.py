@@ -173,13 +173,17 @@ def encode_packet(packet_id: int, body: bytes, *, stuffed: bool = True) -> bytes
     return head + wire + bytes((crc & 0xFF, crc >> 8))
 
 
-@dataclass(frozen=True)
 class Frame:
-    """One framed packet as it was on the wire (still stuffed)."""
+    """One framed packet as it was on the wire (still stuffed). A plain class with slots: made
+    for every packet the simulator or a driver receives, it costs a third of a frozen dataclass."""
 
-    raw: bytes
-    crc_ok: bool
-    end: int = 0
+    __slots__ = ("crc_ok", "end", "raw")
+
+    def __init__(self, raw: bytes, crc_ok: bool, end: int = 0) -> None:
+        self.raw = raw
+        self.crc_ok = crc_ok
+        self.end = end
+        """Stream offset just past the packet's last byte."""
 
     @property
     def id(self) -> int:
