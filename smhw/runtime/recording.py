@@ -26,16 +26,29 @@ def runtime_columns(body: Body, extra: Sequence[str] = ()) -> list[str]:
     return [*model_columns(body), *joint_columns(body, MEASURED), "period", *extra]
 
 
-def _format(n: int) -> str:
-    return ",".join(["%.9g"] * n) + "\n"
-
-
 class RuntimeRecorder(CsvRecorder):
-    """Streams one row per cycle to a CSV file (the file handling is :class:`CsvRecorder`'s)."""
+    """Streams one row per cycle to a CSV file (the file handling is :class:`CsvRecorder`'s).
 
-    def __init__(self, path: str | Path, body: Body, extra: Sequence[str] = ()) -> None:
+    ``measured`` marks the joints that can have a measured angle (a servo drives them): the other
+    joints' measured cells are always empty, so they are left out of the row's format (their
+    values are not formatted, only to be emptied again)."""
+
+    def __init__(
+        self,
+        path: str | Path,
+        body: Body,
+        extra: Sequence[str] = (),
+        measured: NDArray[np.bool_] | None = None,
+    ) -> None:
+        n_joints = len(joint_columns(body))
+        shown = [True] * n_joints if measured is None else [bool(m) for m in measured]
+        if len(shown) != n_joints:
+            raise ValueError(f"measured marks {len(shown)} joints, the body has {n_joints}")
         super().__init__(path, runtime_columns(body, extra))
-        self._row_fmt = _format(len(self.columns))
+        self._shown = None if all(shown) else np.flatnonzero(shown)
+        """Indices of the measured angles the row holds (None: all)."""
+        cells = ["%.9g"] * len(model_columns(body)) + ["%.9g" if m else "" for m in shown]
+        self._row_fmt = ",".join([*cells, *["%.9g"] * (1 + len(extra))]) + "\n"
 
     def write_cycle(
         self,
@@ -45,10 +58,11 @@ class RuntimeRecorder(CsvRecorder):
         extra: Sequence[float] = (),
     ) -> None:
         """One cycle: the model's record row, measured joint angles (NaN: not read), the period."""
-        values = (*model_row.tolist(), *measured.tolist(), period, *extra)
-        if len(values) != len(self.columns):
-            raise ValueError(f"a row needs {len(self.columns)} values, got {len(values)}")
-        line = self._row_fmt % values
+        if len(model_row) + len(measured) + 1 + len(extra) != len(self.columns):
+            n = len(model_row) + len(measured) + 1 + len(extra)
+            raise ValueError(f"a row needs {len(self.columns)} values, got {n}")
+        shown = measured if self._shown is None else measured[self._shown]
+        line = self._row_fmt % (*model_row.tolist(), *shown.tolist(), period, *extra)
         if "nan" in line:  # empty cells for values not known this cycle ("nan" is no number's text)
             line = line.replace(",nan", ",")
         self._put(line)

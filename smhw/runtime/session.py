@@ -614,7 +614,9 @@ class Session:
         self.duration = default_duration(targets) if duration is None else float(duration)
         self.hooks = list(hooks)
         extra = [c for h in self.hooks for c in h.columns]
-        self.recorder = RuntimeRecorder(record, self.body, extra) if record is not None else None
+        self.recorder = None
+        if record is not None:  # a virtual joint's measured cells stay empty: no servo drives it
+            self.recorder = RuntimeRecorder(record, self.body, extra, measured=self.jmap.driven)
         s_present = self.jmap.angles(self.limiter.last.astype(float))
         q_present = self._clip(
             self.jmap.joints_from_servos(self._rest, s_present, np.ones(len(self.jmap), bool))
