@@ -1,14 +1,14 @@
 """Benchmark: the driver's own CPU per control cycle, with the bus taken out.
 
-    .venv/bin/python bench/bench_driver_cpu.py [--cycles 5000]
+    .venv/bin/python bench/bench_driver_cpu.py [--cycles 5000] [--repeat 5]
 
 A 6-servo bus is identified on the in-process simulator (so plans, limits and models are real),
 then its transport is swapped for one that answers every SYNC_READ at once with a canned healthy
 reply train: what remains is smhw's driver, the codecs and the fast path — SYNC_WRITE of 6 goal
 positions + SYNC_READ of 6 present positions, the cycle of bench_drivers.py. CPU time
-(``time.process_time``) per cycle and per SYNC_WRITE alone, for Dynamixel 2.0 (XL430-W250,
-SYNC_READ) and Feetech (STS3215); and the same cycle on one bus of the signer puppet
-(configs/signer.toml: 11 XL430-W250 answering FAST_SYNC_READ).
+(``time.process_time``, the least of ``--repeat`` runs) per cycle and per SYNC_WRITE alone, for
+Dynamixel 2.0 (XL430-W250, SYNC_READ) and Feetech (STS3215); and the same cycle on one bus of the
+signer puppet (configs/signer.toml: 11 XL430-W250 answering FAST_SYNC_READ).
 """
 
 from __future__ import annotations
@@ -59,20 +59,25 @@ class Canned:
         pass
 
 
-def measure(bus: ServoBus, ids: list[int], cycles: int) -> tuple[float, float]:
+def measure(bus: ServoBus, ids: list[int], cycles: int, repeat: int) -> tuple[float, float]:
+    """CPU µs per cycle and per SYNC_WRITE alone: the least of ``repeat`` runs (a shared host only
+    ever adds time)."""
     goals = dict.fromkeys(ids, 2048)
     for _ in range(300):
         bus.sync_write("goal_position", goals)
         assert not bus.sync_read("present_position", ids).failures
-    t0 = time.process_time()
-    for _ in range(cycles):
-        bus.sync_write("goal_position", goals)
-        bus.sync_read("present_position", ids)
-    cycle = (time.process_time() - t0) / cycles
-    t0 = time.process_time()
-    for _ in range(cycles):
-        bus.sync_write("goal_position", goals)
-    return cycle * 1e6, (time.process_time() - t0) / cycles * 1e6
+    cycle = write = float("inf")
+    for _ in range(repeat):
+        t0 = time.process_time()
+        for _ in range(cycles):
+            bus.sync_write("goal_position", goals)
+            bus.sync_read("present_position", ids)
+        cycle = min(cycle, (time.process_time() - t0) / cycles)
+        t0 = time.process_time()
+        for _ in range(cycles):
+            bus.sync_write("goal_position", goals)
+        write = min(write, (time.process_time() - t0) / cycles)
+    return cycle * 1e6, write * 1e6
 
 
 def canned_bus(
@@ -98,6 +103,7 @@ def canned_bus(
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cycles", type=int, default=5000)
+    ap.add_argument("--repeat", type=int, default=5, help="runs of --cycles each; the least is shown")
     args = ap.parse_args()
     dxl = b"".join(dxl2.encode_status(i, 0, (2048 + i).to_bytes(4, "little")) for i in IDS)
     sts = b"".join(feetech.encode_status(i, 0, (2048 + i).to_bytes(2, "little")) for i in IDS)
@@ -113,7 +119,7 @@ def main() -> int:
             SIGNER_IDS,
         ),
     ):
-        cycle, write = measure(bus, ids, args.cycles)
+        cycle, write = measure(bus, ids, args.cycles, args.repeat)
         print(f"| {name} | {cycle:.1f} | {write:.1f} |")
     return 0
 
