@@ -57,7 +57,7 @@ def profile(d: float, v0: float, vmax: float, amax: float) -> list[tuple[float, 
     peak = peak if peak < vmax else vmax
     cruise = d - (peak * peak - v0 * v0) / (2 * amax) - peak * peak / (2 * amax)
     # accelerate, cruise, decelerate; segments of 1e-12 s or less are dropped
-    out = [seg for seg in segs if seg[0] > 1e-12] if segs else []
+    out = [seg for seg in segs if seg[0] > 1e-12] if segs else segs  # (an empty segs is out)
     accelerate = (peak - v0) / amax
     if accelerate > 1e-12:
         out.append((accelerate, amax))
