@@ -151,6 +151,13 @@ class GoalLimiter:
         self._every = np.ones(len(jmap), dtype=bool)
         """The ``active`` mask of a cycle in which no servo has failed."""
 
+    def warm_up(self) -> None:
+        """Compile the per-cycle kernel now, on scratch arrays: numba compiles (or loads its cache)
+        on first use, which can take a second, and that must not happen inside the fixed-rate loop."""
+        n = len(self.last)
+        i64 = np.zeros(n, dtype=np.int64)
+        _limit(np.zeros(n), i64, i64, i64, i64, np.ones(n, dtype=bool), i64.copy(), i64.copy(), i64.copy())
+
     def reset(self, ticks: I64 | F64) -> I64:
         """Start from the present positions; returns the first goals (pulled into the safe range)."""
         first = np.clip(np.rint(ticks).astype(np.int64), self.jmap.lo, self.jmap.hi)

@@ -609,6 +609,7 @@ class Session:
     ) -> None:
         """Targets into the model, the recording opened, the ramp in planned."""
         warm_up(self.body, targets)
+        self.limiter.warm_up()
         ctl = self.controller
         ctl.add(targets)
         self.duration = default_duration(targets) if duration is None else float(duration)

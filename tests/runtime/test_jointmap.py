@@ -159,3 +159,19 @@ def test_a_huge_finite_goal_moves_toward_its_own_side(arm_map: tuple[Puppet, Joi
     g = lim(np.array([1e30, -1e30, 2048.0, 2100.0]), 0.01)
     assert g[0] > last[0] and g[1] < last[1]
     assert lim.counts.range.tolist() == [1, 1, 0, 0] and lim.counts.velocity.tolist() == [1, 1, 0, 0]
+
+
+def test_the_warm_up_compiles_what_a_cycle_calls(arm_map: tuple[Puppet, JointMap]) -> None:
+    """numba compiles the limiter's kernel on first use (most of a second, cold): the session's
+    warm-up before the loop must compile the very specialization the cycles call."""
+    from smhw.runtime.jointmap import _limit
+
+    _, jm = arm_map
+    lim = GoalLimiter(jm)
+    lim.warm_up()
+    compiled = list(_limit.signatures)
+    assert compiled
+    lim.reset(np.array([2048.0, 1900.0, 2048.0, 2100.0]))
+    lim(np.array([2050.0, 1900.0, 2048.0, 2100.0]), 0.01)
+    lim(np.array([2050.0, 1900.0, 2048.0, 2100.0]), 0.01, active=np.array([True, False, True, True]))
+    assert list(_limit.signatures) == compiled
