@@ -33,6 +33,9 @@ from smhw.transport import Transport
 
 FAST_SYNC_READ_FIRMWARE: dict[str, int] = {"xl330-m288": 46, "xl430-w250": 45, "xm430-w350": 45}
 """Lowest firmware with FAST_SYNC_READ (0x8A), per model (servo-protocols.md §1.4)."""
+FAST_SYNC_READ_MODES = ("auto", "on", "off")
+"""The ``fast_sync_read`` option's values: auto (when every servo's firmware has it), on (require
+it), off."""
 NO_FIRMWARE = 1 << 62
 """Above any firmware number: the lowest firmware with FAST_SYNC_READ of a model that has none."""
 
@@ -84,6 +87,11 @@ _UNPLANNED = _SyncRead(b"", 0, False, b"")
 """Marks a group read not yet worked out (None is a worked-out BULK_READ)."""
 
 
+def _check_fast_sync_read(mode: str) -> None:
+    if mode not in FAST_SYNC_READ_MODES:
+        raise BusError(f"fast_sync_read must be one of {', '.join(FAST_SYNC_READ_MODES)}, not {mode!r}")
+
+
 def _plan_sync_read(requests: Sequence[tuple[int, int, int]], fast: bool) -> _SyncRead | None:
     """The SYNC_READ of ``requests`` when every servo's range is the same; None: a BULK_READ."""
     layouts = {(address, length) for _, address, length in requests}
@@ -105,7 +113,7 @@ class DynamixelBus(ServoBus):
         **COMMON_OPTIONS,
         "protocol": Option(int_option(1, 2), "Dynamixel protocol version, 1 or 2 (default 2)"),
         "fast_sync_read": Option(
-            choice_option("auto", "on", "off"),
+            choice_option(*FAST_SYNC_READ_MODES),
             "use FAST_SYNC_READ: auto (when every servo's firmware has it), on (require it), off",
         ),
     }
@@ -120,8 +128,7 @@ class DynamixelBus(ServoBus):
     ) -> None:
         if protocol not in (1, 2):
             raise BusError(f"Dynamixel protocol must be 1 or 2, not {protocol!r}")
-        if fast_sync_read not in ("auto", "on", "off"):
-            raise BusError(f"fast_sync_read must be auto, on or off, not {fast_sync_read!r}")
+        _check_fast_sync_read(fast_sync_read)  # before the port is touched
         super().__init__(transport, **common)
         self.protocol_version = protocol
         self._fast_sync_read = fast_sync_read
@@ -142,8 +149,7 @@ class DynamixelBus(ServoBus):
 
     @fast_sync_read.setter
     def fast_sync_read(self, mode: str) -> None:
-        if mode not in ("auto", "on", "off"):
-            raise BusError(f"fast_sync_read must be auto, on or off, not {mode!r}")
+        _check_fast_sync_read(mode)
         self._fast_sync_read = mode
         self._forget_plans()  # each read plan holds the answer for its servos
 
