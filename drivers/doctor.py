@@ -63,7 +63,7 @@ def check_port(port: str, sysfs_root: str | Path = "/sys") -> list[Finding]:
     if refused is None:
         out.append(Finding("ok", "priority", "real-time priority is permitted (smhw play --priority 50)"))
     else:  # not a fault: only shows that must share the CPU with other programs need it
-        out.append(Finding("ok", "priority", f"real-time priority (smhw play --priority) is {refused}"))
+        out.append(Finding("ok", "priority", f"real-time priority (smhw play --priority): {refused}"))
     return out
 
 

@@ -40,6 +40,7 @@ from smhw.calibration.data import load as load_calibration
 from smhw.errors import ConfigError
 from smhw.model.chains import Body
 from smhw.model.config import BodySpec, build_body
+from smhw.realtime import PRIORITY_MAX
 from smhw.runtime.clock import SPIN_S
 from smhw.servos import MODEL_NAMES, ServoModel, get_model
 from smhw.sim.config import BusSpec as SimBusSpec
@@ -123,7 +124,7 @@ class RuntimeSpec(_Strict):
     spin: Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)] = SPIN_S
     """s: on hardware, busy-wait this long before each deadline instead of sleeping (a sleep can
     wake late); a value of at least the period never sleeps, at the cost of a CPU core."""
-    priority: Annotated[int, Field(ge=0, le=99)] = 0
+    priority: Annotated[int, Field(ge=0, le=PRIORITY_MAX)] = 0
     """Linux real-time priority (SCHED_FIFO, 1-99) of the loop and its bus threads during a show
     on hardware; 0: the normal scheduler. Needs root or an rtprio limit; when refused the show
     runs with the normal scheduler and the summary says so (docs/runtime.md)."""
