@@ -70,10 +70,10 @@ def run_serve(args: argparse.Namespace) -> int:
     server = PtyServer(bus)
     scheduling = RealtimeScheduling(args.priority)
     try:
-        print(server.path, flush=True)
-        scheduling.begin([threading.get_native_id()])
+        scheduling.begin([threading.get_native_id()])  # before the path: a client may start at once
         if scheduling.refused:
             print(f"smhw sim: warning: {scheduling.refused}", file=sys.stderr, flush=True)
+        print(server.path, flush=True)
         if not args.quiet:
             servos = ", ".join(f"{s.id}={s.model.name}" for s in bus.servos)
             faults = f", faults {spec.faults}" if spec.faults else ""

@@ -242,6 +242,8 @@ class Session:
             )
         self.priority_refused: str | None = None
         """Why the real-time priority asked for was not set (the show ran with the normal scheduler)."""
+        self.priority_used = 0
+        """The real-time priority the loop ran at (0: the normal scheduler, or not run yet)."""
         self.checks = list(STARTUP_CHECKS if checks is None else checks)
         self.jmap = JointMap(self.body, puppet.servos)
         self.limiter = GoalLimiter(self.jmap)
@@ -577,6 +579,8 @@ class Session:
             if scheduling.refused:
                 self.priority_refused = scheduling.refused
                 log.warning("%s; the show runs with the normal scheduler", scheduling.refused)
+            elif scheduling.active:
+                self.priority_used = scheduling.priority
             while self.phase != "done":
                 k = self.ticker.wait()
                 self.cycle(k)
@@ -1130,7 +1134,7 @@ class Session:
             recording_error=self.recording_error,
             virtual=self._virtual,
             ramp_cut=self._ramp_cut,
-            priority=0 if self._virtual or self.priority_refused else self.priority,
+            priority=self.priority_used,
             priority_refused=self.priority_refused,
         )
 

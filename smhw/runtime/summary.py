@@ -100,7 +100,8 @@ def print_summary(result: PlayResult, console: Console) -> None:
     if result.priority_refused:
         refused = result.priority_refused
         console.print(f"[yellow]warning:[/] {refused}; the show ran with the normal scheduler")
-    if not result.virtual and not result.priority and t.overrun_fraction > BUSY_HOST:
+    asked = result.priority or result.priority_refused  # already asked for: nothing to suggest
+    if not result.virtual and not asked and t.overrun_fraction > BUSY_HOST:
         console.print(
             f"[yellow]hint:[/] {100 * t.overrun_fraction:.1f} % of the deadlines were missed; if other "
             "programs want the CPU, --priority 50 (runtime.priority) runs the loop at real-time "

@@ -184,3 +184,5 @@ def test_a_show_on_hardware_missing_many_deadlines_is_told_about_the_priority() 
     assert "--priority" not in text(virtual=False, timing=quiet)  # 0.5 %: nothing to say
     assert "--priority" not in text(virtual=False, timing=busy, priority=50)  # already asked for
     assert "--priority" not in text(virtual=True, timing=busy)  # the virtual clock's timing
+    refused = "real-time priority 50 not permitted: run as root"
+    assert "--priority 50 (runtime" not in text(virtual=False, timing=busy, priority_refused=refused)
