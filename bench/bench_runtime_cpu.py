@@ -76,7 +76,10 @@ def per_cycle(puppet: Puppet, targets: list[Target], seconds: float, record: Pat
         t0 = time.perf_counter()
         session.run(targets, duration=seconds, record=record)
         wall = time.perf_counter() - t0
-        return wall / session.ticker.summary().cycles
+        result = session.result(wall)
+        if result.reason != "finished" or result.faults:  # a shorter show would time less work
+            raise SystemExit(f"{puppet.name}: the show ended early ({result.reason}, {result.faults})")
+        return wall / result.timing.cycles
     finally:
         session.close()
 
