@@ -44,6 +44,7 @@ if TYPE_CHECKING:
     from smhw.sim.transport import SimTransport
 
 _ROSTER_CHANGES = operator.attrgetter("roster_changes")
+_Heard = tuple[int, float, float, float, tuple[SimServo, ...], dict[int, SimServo]]
 _SERVO_ID = operator.itemgetter(0)  # Reply.servo_id
 
 INTER_BYTE_TIMEOUT = 1.5e-3
@@ -146,7 +147,7 @@ class SimBus:
         self._wire_free = 0.0
         self._rx: deque[_Burst] = deque()
         self._untaken = 0  # bytes in _rx not taken yet
-        self._heard: tuple[int, float, float, float, tuple[SimServo, ...], dict[int, SimServo]] | None = None
+        self._heard: _Heard | None = None
         self.stats = BusStats()
         now = self.clock.now()
         for s in self.servos:
@@ -259,16 +260,17 @@ class SimBus:
 
     def listeners(self, t: float) -> list[SimServo]:
         """Servos that hear the host at time ``t`` (plugged, booted, at the host's baud)."""
-        return list(self._hearing(t)[0])
+        return list(self._hearing(t)[4])
 
     def by_id(self, t: float) -> Mapping[int, SimServo]:
         """:meth:`listeners` by their ID (shared: do not change it)."""
-        return self._hearing(t)[1]
+        return self._hearing(t)[5]
 
-    def _hearing(self, t: float) -> tuple[tuple[SimServo, ...], dict[int, SimServo]]:
-        """The listeners at ``t`` and the same by ID, kept while no servo's ID, baud rate, power
-        or plug changes (``SimServo.roster_changes``, which only grow), the host's baud stays and
-        ``t`` crosses no servo's end of boot."""
+    def _hearing(self, t: float) -> _Heard:
+        """(roster changes, host baud, since, until, the listeners at ``t``, the same by ID), kept
+        while no servo's ID, baud rate, power or plug changes (``SimServo.roster_changes``, which
+        only grow), the host's baud stays and ``t`` stays in [since, until), where no servo's boot
+        ends. Handed back whole: no new tuple per packet."""
         cached = self._heard
         changes = sum(map(_ROSTER_CHANGES, self.servos))
         if (
@@ -277,7 +279,7 @@ class SimBus:
             and cached[1] == self._baudrate
             and cached[2] <= t < cached[3]
         ):
-            return cached[4], cached[5]
+            return cached
         host = self._baudrate
         tolerance = BAUD_TOLERANCE * host
         heard: list[SimServo] = []
@@ -291,8 +293,8 @@ class SimBus:
                     until = min(until, s.ready_at)
         found = tuple(heard)
         ids = {s.id: s for s in found}
-        self._heard = (changes, host, since, until, found, ids)
-        return found, ids
+        made = self._heard = (changes, host, since, until, found, ids)
+        return made
 
     # -- the host's side of the wire ----------------------------------------------------------
     def transmit(self, data: bytes, t: float) -> None:
