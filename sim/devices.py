@@ -7,7 +7,7 @@ and error codes. Parsing and encoding are the device halves of :mod:`smhw.protoc
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from itertools import repeat
 from typing import TYPE_CHECKING, NamedTuple, Protocol
 
@@ -268,7 +268,9 @@ class Dxl2Device:
             if inst in (I2.SYNC_READ, I2.FAST_SYNC_READ):
                 address, length, ids = dxl2.parse_sync_read(params)
                 n = len(ids)
-                reads = list(zip(ids, repeat(address, n), repeat(length, n), strict=True))
+                reads: Iterable[tuple[int, int, int]] = zip(
+                    ids, repeat(address, n), repeat(length, n), strict=True
+                )
                 lengths = (length,) * n
             else:
                 reads = dxl2.parse_bulk_read(params)
@@ -292,7 +294,7 @@ class Dxl2Device:
     def _fast_reads(
         self,
         servos: Mapping[int, SimServo],
-        reads: list[tuple[int, int, int]],
+        reads: Iterable[tuple[int, int, int]],
         lengths: tuple[int, ...],
         t: float,
     ) -> list[Reply]:

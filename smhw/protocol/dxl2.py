@@ -537,6 +537,10 @@ def fast_status_header(data_lengths: Sequence[int]) -> bytes:
     return HEADER + bytes((BROADCAST_ID, length & 0xFF, length >> 8, STATUS))
 
 
+_TWO_WORDS = struct.Struct(">HH")
+_SEGMENT_OF_4 = struct.Struct("<BB4sBB")  # ERR ID data(4) CRC_L CRC_H
+
+
 def fast_segment(crc_before: int, error: int, servo_id: int, data: bytes) -> tuple[bytes, int]:
     """One servo's segment ``ERR ID data CRC`` of a fast reply, and the running CRC after it.
 
@@ -544,14 +548,15 @@ def fast_segment(crc_before: int, error: int, servo_id: int, data: bytes) -> tup
     and earlier segments included), so the last segment's CRC is the whole packet's CRC.
     """
     pairs = _CRC_WORDS or _crc_words()
-    if len(data) == 4 and 0 <= servo_id <= 0xFF:  # a 4-byte value (a position), written out
+    if len(data) == 4 and 0 <= servo_id <= 0xFF and data.__class__ is bytes:
+        # a 4-byte value (a position), written out: its two CRC words and the segment by struct
         e = error & 0xFF
-        d0, d1, d2, d3 = data
+        w0, w1 = _TWO_WORDS.unpack(data)
         crc = pairs[(crc_before & 0xFFFF) ^ ((e << 8) | servo_id)]
-        crc = pairs[crc ^ ((d0 << 8) | d1)]
-        crc = pairs[crc ^ ((d2 << 8) | d3)]
+        crc = pairs[crc ^ w0]
+        crc = pairs[crc ^ w1]
         lo, hi = crc & 0xFF, crc >> 8
-        return bytes((e, servo_id, d0, d1, d2, d3, lo, hi)), pairs[crc ^ ((lo << 8) | hi)]
+        return _SEGMENT_OF_4.pack(e, servo_id, data, lo, hi), pairs[crc ^ ((lo << 8) | hi)]
     seg = bytes((error & 0xFF, servo_id)) + bytes(data)
     crc = crc16(seg, crc_before)
     # the CRC continued over its own two bytes, low byte first: one step of _CRC_WORDS
