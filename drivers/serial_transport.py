@@ -1,7 +1,8 @@
 """A real serial port as a :class:`smhw.transport.Transport` (pyserial for setup, the fd for I/O).
 
 Reads wait in the kernel (``select``: macOS's ``poll`` does not support devices and reports a
-serial port as invalid) until bytes arrive or the deadline passes; when part of a reply is in,
+serial port as invalid; on Linux a port whose descriptor is beyond ``select``'s 1024 — a process
+holding many files — waits in ``poll``) until bytes arrive or the deadline passes; when part of a reply is in,
 the rest cannot arrive faster than the baud rate allows, so the reader sleeps for that wire time
 instead of waking once per byte. Nothing busy-polls.
 
@@ -20,6 +21,7 @@ import select
 import sys
 import termios
 import time
+from collections.abc import Callable
 
 import serial
 
@@ -29,6 +31,28 @@ BITS_PER_BYTE = 10
 HANG_UP_CONFIRM_S = 1e-3
 COALESCE_MIN_S = 150e-6
 """Below this much remaining wire time, wait in select again rather than sleep (a sleep costs ~60 µs)."""
+
+
+SELECT_LIMIT = 1024
+"""``select()`` takes file descriptors below FD_SETSIZE (1024 on Linux and macOS) only."""
+
+
+def port_waiter(fd: int, events: int) -> Callable[[float], bool]:
+    """A wait of at most ``timeout`` s until ``fd`` is readable (``select.POLLIN``) or writable
+    (``select.POLLOUT``); True when it is.
+
+    ``select`` is exact to the microsecond, so it is used for every descriptor it takes. Beyond
+    its limit, Linux's ``poll`` (whose timeout is rounded up to the next millisecond: only a wait
+    that times out is longer); macOS's ``poll`` cannot wait on devices, so there it is an error."""
+    if fd < SELECT_LIMIT:
+        if events == select.POLLIN:
+            return lambda timeout: bool(select.select((fd,), (), (), timeout)[0])
+        return lambda timeout: bool(select.select((), (fd,), (), timeout)[1])
+    if sys.platform == "darwin" or not hasattr(select, "poll"):
+        raise OSError(errno.EMFILE, f"file descriptor {fd} is beyond select()'s {SELECT_LIMIT}")
+    poller = select.poll()
+    poller.register(fd, events)
+    return lambda timeout: bool(poller.poll(max(0.0, timeout) * 1000.0))
 
 
 def existing_ports() -> list[str]:
@@ -123,6 +147,12 @@ class SerialTransport:
         except (*PORT_ERRORS, ValueError) as exc:
             raise port_error(port, exc) from exc
         self._fd = self._serial.fileno()
+        try:
+            self._readable = port_waiter(self._fd, select.POLLIN)
+            self._writable = port_waiter(self._fd, select.POLLOUT)
+        except OSError as exc:
+            self._serial.close()
+            raise port_error(port, exc) from exc
         self._baud = int(baudrate)
         self._byte_time = BITS_PER_BYTE / self._baud
         self._closed = False
@@ -159,7 +189,7 @@ class SerialTransport:
                             "the other end)",
                             port=self.name,
                         ) from None
-                    select.select([], [self._fd], [], 0.1)
+                    self._writable(0.1)
                     continue
                 view = view[sent:]
         except OSError as exc:
@@ -170,7 +200,8 @@ class SerialTransport:
     def read(self, n: int, deadline: float) -> bytes:
         buf = bytearray()
         fd = self._fd
-        woke = False  # select() said the port is readable
+        readable = self._readable
+        woke = False  # the kernel said the port is readable
         empty_since: float | None = None
         try:
             while len(buf) < n:
@@ -204,7 +235,7 @@ class SerialTransport:
                     if wire > COALESCE_MIN_S:
                         time.sleep(min(wire, remaining))
                         continue
-                woke = bool(select.select((fd,), (), (), remaining)[0])
+                woke = readable(remaining)
                 if not woke:
                     empty_since = None
         except PortError:
