@@ -1,6 +1,6 @@
 """The simulator's own cost in the signer show, without the runtime, the model or the driver.
 
-    .venv/bin/python bench/bench_sim_replay.py [--seconds 30] [--repeat 3] [--save F | --load F]
+    .venv/bin/python bench/bench_sim_replay.py [--show arm] [--seconds 30] [--repeat 3] [--save F | --load F]
 
 Runs ``configs/signer.toml``'s show on the in-process simulator once (as ``bench_runtime_sim.py``
 does) and records every call the host side makes on the simulated buses (``SimBus.transmit``,
@@ -11,6 +11,8 @@ replay is reported, split by what the host sent (0x8a: Fast Sync Read, 0x83: Syn
 shares of the wall time). ``--save`` keeps the recording and ``--load``
 replays one made earlier, e.g. by another version of the simulator (put its package tree first on
 ``PYTHONPATH`` when recording): a mismatch then shows where the two versions differ on the wire.
+``--show arm`` plays the test arm's one-minute show of ``bench_runtime_arm.py`` instead (4 servos on
+one bus; ``--seconds`` up to its 60 s).
 """
 
 from __future__ import annotations
@@ -30,6 +32,8 @@ from smhw.runtime.demo import demo_targets
 from smhw.sim import SimBus
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_runtime_arm import ARM
+from bench_runtime_arm import targets as arm_targets
 from bench_runtime_sim import SIGNER, repeated
 
 HOST_CALLS = ("transmit", "take", "arrival_of", "discard", "next_delivery", "sync", "advance", "set_baudrate")
@@ -37,14 +41,18 @@ Call = tuple[int, str, tuple[Any, ...], float, Any]
 """(bus index, method, arguments, bus clock before the call, result)."""
 
 
-def buses() -> list[SimBus]:
-    """Fresh simulated buses of the signer puppet, as the runtime builds them."""
+SHOWS = {"signer": SIGNER, "arm": ARM}
+"""The puppet config of each show."""
+
+
+def buses(show: str = "signer") -> list[SimBus]:
+    """Fresh simulated buses of the show's puppet, as the runtime builds them."""
     with tempfile.TemporaryDirectory() as tmp:
         os.environ["SMHW_CONFIG_DIR"] = tmp
-        return list(simulated_buses(load_puppet(SIGNER)).values())
+        return list(simulated_buses(load_puppet(SHOWS[show])).values())
 
 
-def record(seconds: float) -> tuple[list[Call], int]:
+def record(seconds: float, show: str = "signer") -> tuple[list[Call], int]:
     """The host's calls on the buses during the show, and the number of control cycles."""
     calls: list[Call] = []
     index: dict[int, int] = {}
@@ -66,13 +74,13 @@ def record(seconds: float) -> tuple[list[Call], int]:
     try:
         with tempfile.TemporaryDirectory() as tmp:
             os.environ["SMHW_CONFIG_DIR"] = tmp
-            puppet = load_puppet(SIGNER)
+            puppet = load_puppet(SHOWS[show])
             sims = simulated_buses(puppet)
             session = Session(puppet, sims)
             try:
                 session.start()
                 session.run(
-                    repeated(demo_targets(puppet, SIGNER), seconds),
+                    arm_targets() if show == "arm" else repeated(demo_targets(puppet, SIGNER), seconds),
                     duration=seconds,
                     record=Path(tmp) / "s.csv",
                 )
@@ -105,18 +113,21 @@ def replay(calls: list[Call], on: list[SimBus]) -> tuple[float, dict[str, float]
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--show", choices=sorted(SHOWS), default="signer", help="whose show (default: signer)")
     ap.add_argument("--seconds", type=float, default=30.0, help="show length (s of virtual time)")
     ap.add_argument("--repeat", type=int, default=3, help="replays (the best counts)")
     ap.add_argument("--save", type=Path, help="keep the recording in this file")
     ap.add_argument("--load", type=Path, help="replay this recording instead of making one")
     args = ap.parse_args()
+    show = args.show
     if args.load:
-        calls, cycles = pickle.loads(args.load.read_bytes())
+        calls, cycles, *kept = pickle.loads(args.load.read_bytes())
+        show = kept[0] if kept else "signer"  # (recordings made before --show are the signer's)
     else:
-        calls, cycles = record(args.seconds)
+        calls, cycles = record(args.seconds, show)
         if args.save:
-            args.save.write_bytes(pickle.dumps((calls, cycles)))
-    sets = [buses() for _ in range(args.repeat)]
+            args.save.write_bytes(pickle.dumps((calls, cycles, show)))
+    sets = [buses(show) for _ in range(args.repeat)]
     runs = [replay(calls, on) for on in sets]
     cpu, by_kind, mismatches = min(runs, key=lambda r: r[0])
     head = f"{len(calls)} host calls over {cycles} control cycles"
