@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import os
 import threading
-from collections.abc import Iterator
+import traceback
+from collections.abc import Callable, Iterator
 
 import pytest
 
@@ -102,15 +103,15 @@ def test_a_thread_that_cannot_be_raised_leaves_none_raised(worker: int) -> None:
     assert (policy(me), policy(worker)) == before  # all or nothing
 
 
-@linux_only
-def test_not_permitted_says_why_and_how_to_allow_it_and_changes_nothing() -> None:
-    """As a user without an rtprio limit (nobody, in a forked child when the tests run as root):
-    the kernel's own refusal."""
+def unprivileged(work: Callable[[], str]) -> str:
+    """What ``work()`` returns, run in a forked child as a user without an rtprio limit (nobody,
+    when the tests run as root; else this user): the kernel's own refusal of SCHED_FIFO, not a
+    stand-in. Skips where this user may use SCHED_FIFO."""
     if os.geteuid() != 0 and permitted():
         pytest.skip("this user may use SCHED_FIFO (an rtprio limit), so it cannot be refused")
     r, w = os.pipe()
     pid = os.fork()
-    if pid == 0:  # the child: drop root, try, report through the pipe, exit without cleanup
+    if pid == 0:  # the child: drop root, work, report through the pipe, exit without cleanup
         code = 1
         try:
             os.close(r)
@@ -118,11 +119,10 @@ def test_not_permitted_says_why_and_how_to_allow_it_and_changes_nothing() -> Non
                 os.setgroups([])
                 os.setgid(65534)
                 os.setuid(65534)
-            rt = RealtimeScheduling(20)
-            rt.begin([threading.get_native_id()])
-            state = f"{os.sched_getscheduler(0) == os.SCHED_OTHER} {rt.active}"
-            os.write(w, f"{rt.refused}\n{state}\n".encode())
+            os.write(w, work().encode())
             code = 0
+        except BaseException:
+            os.write(w, traceback.format_exc().encode())
         finally:
             os._exit(code)
     os.close(w)
@@ -130,7 +130,17 @@ def test_not_permitted_says_why_and_how_to_allow_it_and_changes_nothing() -> Non
         out = f.read()
     _, status = os.waitpid(pid, 0)
     assert os.waitstatus_to_exitcode(status) == 0, out
-    refused, state = out.strip().splitlines()
+    return out
+
+
+@linux_only
+def test_not_permitted_says_why_and_how_to_allow_it_and_changes_nothing() -> None:
+    def work() -> str:
+        rt = RealtimeScheduling(20)
+        rt.begin([threading.get_native_id()])
+        return f"{rt.refused}\n{os.sched_getscheduler(0) == os.SCHED_OTHER} {rt.active}\n"
+
+    refused, state = unprivileged(work).strip().splitlines()
     assert refused.startswith("real-time priority 20 not permitted: ")
     assert "rtprio" in refused and "/etc/security/limits.d/" in refused and "docs/runtime.md" in refused
     assert state == "True False"

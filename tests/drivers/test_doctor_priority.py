@@ -10,7 +10,7 @@ import pytest
 from smhw.drivers.doctor import check_port
 from smhw.realtime import not_permitted
 
-from ..core.test_realtime import permitted
+from ..core.test_realtime import permitted, unprivileged
 
 
 def test_the_port_check_says_whether_real_time_priority_is_permitted() -> None:
@@ -29,30 +29,10 @@ def test_the_port_check_says_whether_real_time_priority_is_permitted() -> None:
 
 @pytest.mark.skipif(not hasattr(os, "fork"), reason="needs fork")
 def test_not_permitted_is_the_kernels_answer_and_leaves_the_caller_alone() -> None:
-    """In a forked child dropped to nobody (when the tests run as root): a real refusal."""
-    if os.geteuid() != 0 and permitted():
-        pytest.skip("this user may use SCHED_FIFO (an rtprio limit), so it cannot be refused")
-    r, w = os.pipe()
-    pid = os.fork()
-    if pid == 0:
-        code = 1
-        try:
-            os.close(r)
-            if os.geteuid() == 0:
-                os.setgroups([])
-                os.setgid(65534)
-                os.setuid(65534)
-            why = not_permitted()
-            os.write(w, f"{why}|{os.sched_getscheduler(0) == os.SCHED_OTHER}".encode())
-            code = 0
-        finally:
-            os._exit(code)
-    os.close(w)
-    with os.fdopen(r) as f:
-        out = f.read()
-    _, status = os.waitpid(pid, 0)
-    assert os.waitstatus_to_exitcode(status) == 0, out
-    why, untouched = out.split("|")
+    def work() -> str:
+        return f"{not_permitted()}|{os.sched_getscheduler(0) == os.SCHED_OTHER}"
+
+    why, untouched = unprivileged(work).split("|")
     assert why.startswith("not permitted for this user: run as root, or give your user a real-time limit")
     assert untouched == "True"
     if permitted():  # and where it is permitted, the probe says so without raising this thread

@@ -17,7 +17,7 @@ from smhw.model.targets import load_targets
 from smhw.runtime import CycleInfo, Session, load_puppet
 from smhw.runtime.summary import print_summary
 
-from ..core.test_realtime import needs_rt, permitted
+from ..core.test_realtime import needs_rt, unprivileged
 from .conftest import ARM, REACH, SMHW, Servers, play_session, run_show, sims_for, two_bus_arm
 
 pytestmark = pytest.mark.skipif(not hasattr(os, "sched_setscheduler"), reason="no SCHED_FIFO on this OS")
@@ -132,37 +132,21 @@ def test_smhw_sim_serve_priority_serves_at_that_priority(serve: Servers) -> None
 def test_a_show_whose_priority_is_refused_runs_with_the_normal_scheduler_and_says_so(
     tmp_path: Path, serve: Servers
 ) -> None:
-    """The port is opened as the test's user, then the show runs in a forked child as a user
-    without an rtprio limit (nobody, when the tests run as root): the kernel's own refusal."""
-    if os.geteuid() != 0 and permitted():
-        pytest.skip("this user may use SCHED_FIFO (an rtprio limit), so it cannot be refused")
+    """The port is opened as the test's user; the show runs as a user the kernel refuses."""
     pty = serve("--servo", "1=xl430-w250", "--servo", "2=xl430-w250", "--servo", "3=xl330-m288",
                 "--servo", "4=xl330-m288", "--baud", "1000000")  # fmt: skip
     arm = load_puppet(ARM)
     targets = load_targets(REACH, arm.body)
     session = Session(arm, {"main": f"dynamixel://{pty}"}, priority=20)
-    r, w = os.pipe()
-    pid = os.fork()
-    if pid == 0:  # the child: drop root, play, report through the pipe, exit without cleanup
-        code = 1
-        try:
-            os.close(r)
-            if os.geteuid() == 0:
-                os.setgroups([])
-                os.setgid(65534)
-                os.setuid(65534)
-            result = play_session(session, targets, duration=0.3)
-            os.write(w, f"{result.reason}|{result.priority}|{result.priority_refused}".encode())
-            code = 0
-        finally:
-            os._exit(code)
-    os.close(w)
-    with os.fdopen(r) as f:
-        out = f.read()
-    _, status = os.waitpid(pid, 0)
-    session.close()
-    assert os.waitstatus_to_exitcode(status) == 0, out
-    reason, priority, refused = out.split("|")
+
+    def work() -> str:
+        result = play_session(session, targets, duration=0.3)
+        return f"{result.reason}|{result.priority}|{result.priority_refused}"
+
+    try:
+        reason, priority, refused = unprivileged(work).split("|")
+    finally:
+        session.close()
     assert (reason, priority) == ("finished", "0")
     assert refused.startswith("real-time priority 20 not permitted: run as root, or give your user")
 
