@@ -148,7 +148,7 @@ class GoalLimiter:
         self._steps: dict[float, I64] = {}
         """Velocity limit (ticks per cycle) by cycle length: the measured cycle length takes a few
         values a last bit apart, over and over."""
-        self._every = np.ones(len(jmap), dtype=bool)
+        self._all_active = np.ones(len(jmap), dtype=bool)
         """The ``active`` mask of a cycle in which no servo has failed."""
 
     def warm_up(self) -> None:
@@ -185,7 +185,7 @@ class GoalLimiter:
             jm.lo,
             jm.hi,
             steps,
-            self._every if active is None else active,
+            self._all_active if active is None else active,
             self.counts.range,
             self.counts.velocity,
             goal,

@@ -29,7 +29,7 @@ def runtime_columns(body: Body, extra: Sequence[str] = ()) -> list[str]:
 class RuntimeRecorder(CsvRecorder):
     """Streams one row per cycle to a CSV file (the file handling is :class:`CsvRecorder`'s).
 
-    ``measured`` marks the joints that can have a measured angle (a servo drives them): the other
+    ``driven`` marks the joints that can have a measured angle (a servo drives them): the other
     joints' measured cells are always empty, so they are left out of the row's format (their
     values are not formatted, only to be emptied again)."""
 
@@ -38,12 +38,12 @@ class RuntimeRecorder(CsvRecorder):
         path: str | Path,
         body: Body,
         extra: Sequence[str] = (),
-        measured: NDArray[np.bool_] | None = None,
+        driven: NDArray[np.bool_] | None = None,
     ) -> None:
         n_joints = len(joint_columns(body))
-        shown = [True] * n_joints if measured is None else [bool(m) for m in measured]
+        shown = [True] * n_joints if driven is None else [bool(m) for m in driven]
         if len(shown) != n_joints:
-            raise ValueError(f"measured marks {len(shown)} joints, the body has {n_joints}")
+            raise ValueError(f"driven marks {len(shown)} joints, the body has {n_joints}")
         super().__init__(path, runtime_columns(body, extra))
         self._shown = None if all(shown) else np.flatnonzero(shown)
         """Indices of the measured angles the row holds (None: all)."""

@@ -316,7 +316,7 @@ class Session:
         """Per bus and slot, the run read in place of Present Position when the slot is folded."""
         self._live = {link.name: self._live_on(link) for link in self._links}
         self._some_failed = False
-        self._every = np.concatenate(
+        self._link_order = np.concatenate(
             [np.zeros(0, np.intp), *(self._live[lk.name].index for lk in self._links)]
         )
         """Every bus's servos, in link order (the order :meth:`_take_reads` lists their ticks)."""
@@ -621,7 +621,7 @@ class Session:
         extra = [c for h in self.hooks for c in h.columns]
         self.recorder = None
         if record is not None:  # a virtual joint's measured cells stay empty: no servo drives it
-            self.recorder = RuntimeRecorder(record, self.body, extra, measured=self.jmap.driven)
+            self.recorder = RuntimeRecorder(record, self.body, extra, driven=self.jmap.driven)
         s_present = self.jmap.angles(self.limiter.last.astype(float))
         q_present = self._clip(
             self.jmap.joints_from_servos(self._rest, s_present, np.ones(len(self.jmap), bool))
@@ -972,7 +972,7 @@ class Session:
         for link, out in zip(self._links, reads, strict=True):
             assert out.value is not None
             ticks += map(out.value.positions.__getitem__, link.ids)
-        self.ticks[self._every] = ticks
+        self.ticks[self._link_order] = ticks
         self.fresh.fill(True)
         self.age.fill(0)
         self._k_read = k

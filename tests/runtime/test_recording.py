@@ -23,7 +23,7 @@ def test_leaving_the_virtual_joints_out_writes_the_same_bytes(tmp_path: Path) ->
     rng = np.random.default_rng(1)
     n_model = 1 + 3 * sum(c.cartesian for c in puppet.body.chains) + len(driven)
     plain = RuntimeRecorder(tmp_path / "plain.csv", puppet.body)
-    masked = RuntimeRecorder(tmp_path / "masked.csv", puppet.body, measured=driven)
+    masked = RuntimeRecorder(tmp_path / "masked.csv", puppet.body, driven=driven)
     for k in range(20):
         row = rng.normal(size=n_model)
         measured = np.where(driven, rng.normal(size=len(driven)), np.nan)
@@ -40,6 +40,6 @@ def test_leaving_the_virtual_joints_out_writes_the_same_bytes(tmp_path: Path) ->
 
 def test_a_mask_of_the_wrong_length_is_refused(tmp_path: Path) -> None:
     puppet = load_puppet(SIGNER)
-    with pytest.raises(ValueError, match="measured marks 3 joints"):
-        RuntimeRecorder(tmp_path / "x.csv", puppet.body, measured=np.ones(3, dtype=bool))
+    with pytest.raises(ValueError, match="driven marks 3 joints"):
+        RuntimeRecorder(tmp_path / "x.csv", puppet.body, driven=np.ones(3, dtype=bool))
     assert not (tmp_path / "x.csv").exists()  # refused before the file is made
