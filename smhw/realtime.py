@@ -49,15 +49,14 @@ class RealtimeScheduling:
         """Raise every thread of ``thread_ids`` (Linux thread ids, 0 for the calling thread)."""
         if self.priority == 0 or self._saved:
             return
-        setter = getattr(os, "sched_setscheduler", None)
-        if setter is None:
+        if not hasattr(os, "sched_setscheduler"):
             self.refused = f"real-time priority {self.priority} not set: this OS has no SCHED_FIFO"
             return
         param = os.sched_param(self.priority)
         for tid in dict.fromkeys(thread_ids):
             try:
                 old = (tid, os.sched_getscheduler(tid), os.sched_getparam(tid).sched_priority)
-                setter(tid, os.SCHED_FIFO, param)
+                os.sched_setscheduler(tid, os.SCHED_FIFO, param)
             except PermissionError:
                 self.end()  # all or nothing: no loop thread left ahead of its bus threads
                 self.refused = f"real-time priority {self.priority} not permitted: {HOW_TO_ALLOW}"
