@@ -11,7 +11,8 @@ import argparse
 import importlib
 import os
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
+from typing import Any, TextIO, cast
 
 from smhw import __version__
 from smhw.errors import SmhwError
@@ -73,11 +74,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     "smhw COMMAND: interrupted" and 130, the shell's code for SIGINT. A reader that stops early
     (``smhw docs | head``) ends the command quietly with 141, the code of a process killed by
     SIGPIPE, which is what the shell reports for any other filter in that spot (``cat``, ``grep``),
-    so ``set -o pipefail`` scripts see the same thing whichever tool it was.
+    so ``set -o pipefail`` scripts see the same thing whichever tool it was. Any other failed write
+    to stdout (``smhw docs > /dev/full``) ends with "smhw COMMAND: cannot write to standard output:
+    REASON" and 2, like the commands' other output errors.
     """
     words = list(sys.argv[1:] if argv is None else argv)
     command = _command_word(words)
     name = f"smhw {command}" if command in COMMANDS else "smhw"
+    stdout = sys.stdout
+    sys.stdout = cast(TextIO, _GuardedStdout(stdout))
     try:
         version_only = command is None and "--version" in words and not {"-h", "--help"} & set(words)
         parser = build_parser(command, commands=not version_only)
@@ -97,9 +102,56 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"{name}: interrupted", file=sys.stderr)
         return 130
+    except _StdoutFailed as exc:
+        _stdout_to_devnull()
+        if isinstance(exc.cause, BrokenPipeError):
+            return 141
+        print(f"{name}: cannot write to standard output: {exc.cause.strerror or exc.cause}", file=sys.stderr)
+        return 2
     except BrokenPipeError:
         _stdout_to_devnull()
         return 141
+    finally:
+        sys.stdout = stdout
+
+
+class _StdoutFailed(Exception):
+    """A write to stdout failed (the reader is gone, the disk is full ...). Raised in place of the
+    OSError so that main() can tell it from the OSError of anything else a command touches (a
+    serial port, a file) and name standard output only when it was standard output."""
+
+    def __init__(self, cause: OSError) -> None:
+        super().__init__(str(cause))
+        self.cause = cause
+
+
+class _GuardedStdout:
+    """sys.stdout while a command runs: the same stream (every attribute is the stream's), except
+    that a failed write or flush raises _StdoutFailed."""
+
+    def __init__(self, stream: TextIO) -> None:
+        self._stream = stream
+
+    def write(self, text: str) -> int:
+        try:
+            return self._stream.write(text)
+        except OSError as exc:
+            raise _StdoutFailed(exc) from exc
+
+    def writelines(self, lines: Iterable[str]) -> None:
+        try:
+            self._stream.writelines(lines)
+        except OSError as exc:
+            raise _StdoutFailed(exc) from exc
+
+    def flush(self) -> None:
+        try:
+            self._stream.flush()
+        except OSError as exc:
+            raise _StdoutFailed(exc) from exc
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._stream, name)
 
 
 def _stdout_to_devnull() -> None:

@@ -136,3 +136,60 @@ def test_a_reader_that_stops_early_ends_the_command_quietly(tmp_path: Path, argv
     finally:
         os.close(write)
     assert (res.returncode, res.stderr) == (141, "")
+
+
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs /dev/full")
+@pytest.mark.parametrize("argv", [["docs"], ["docs", "runtime"], ["configs"]])
+def test_a_full_disk_on_stdout_is_one_error_line(tmp_path: Path, argv: list[str]) -> None:
+    """`smhw docs > /dev/full` ended in an OSError traceback (ENOSPC): it is one line naming
+    standard output and the reason, exit 2 like the other output errors, nothing after it."""
+    with open("/dev/full", "w") as full:
+        res = subprocess.run(
+            [str(SMHW), *argv],
+            stdout=full,
+            stderr=subprocess.PIPE,
+            text=True,
+            cwd=tmp_path,
+            env={**os.environ, "SMHW_CONFIG_DIR": str(tmp_path)},
+            timeout=60,
+        )
+    expected = f"smhw {argv[0]}: cannot write to standard output: No space left on device\n"
+    assert (res.returncode, res.stderr) == (2, expected)
+
+
+class _FullStream:
+    """A stdout whose every write fails as a full disk does."""
+
+    def write(self, text: str) -> int:
+        raise OSError(28, "No space left on device")
+
+    def flush(self) -> None:
+        pass
+
+
+def test_an_oserror_that_is_not_stdout_is_not_blamed_on_it(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The same errno from anything else a command writes (a serial port, a file) is not a
+    stdout failure: it propagates, and stdout is the caller's stream again afterwards."""
+    import smhw.bundled
+
+    def failing(args: object) -> int:
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(smhw.bundled, "run_docs", failing)
+    stdout = sys.stdout
+    with pytest.raises(OSError, match="No space left"):
+        main(["docs"])
+    assert sys.stdout is stdout
+    assert capsys.readouterr().err == ""
+
+
+def test_a_stdout_failure_in_process(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    full = _FullStream()
+    monkeypatch.setattr(sys, "stdout", full)
+    assert main(["docs", "--path", "runtime"]) == 2
+    assert sys.stdout is full
+    assert capsys.readouterr().err == "smhw docs: cannot write to standard output: No space left on device\n"
