@@ -142,6 +142,40 @@ def test_an_unplugged_servo_stops_the_show_within_the_watchdog_window(
     assert n_after > 10 and all(math.isnan(v) for v in elbow[-n_after:])
 
 
+@pytest.mark.parametrize(
+    ("delay", "missed_cycles", "reason"),
+    [(0.03, 5, "finished"), (0.06, 5, "fault"), (0.06, 8, "finished")],
+)
+def test_missed_cycles_is_a_time_window(
+    tmp_path: Path, reach: list[Target], delay: float, missed_cycles: int, reason: str
+) -> None:
+    """One servo's reply stalls once (docs/runtime.md, "The watchdog"): at 100 Hz a 30 ms stall
+    fits the default window of 5 periods; a 60 ms stall does not, since the cycles the failed
+    reads' timeouts overran count as time without news, and a window of 8 rides it out."""
+    text = ARM.read_text().replace(
+        "ramp_time = 0.5", f"ramp_time = 0.5\n\n[runtime.watchdog]\nmissed_cycles = {missed_cycles}"
+    )
+    (tmp_path / "arm.toml").write_text(text)
+    p = load_puppet(tmp_path / "arm.toml")
+    assert p.runtime.rate == 100 and p.runtime.watchdog.missed_cycles == missed_cycles
+    sims, goals = sims_for(p)
+    hook = At(0.6, lambda: sims["main"].faults.once("late", 2, delay))
+    _, result = run_show(p, reach, sims, hooks=[hook])
+    assert_goals_safe(p, goals)
+    assert hook.cycle is not None
+    assert result.reason == reason
+    (elbow,) = [s for s in result.servos if s.name == "elbow"]
+    assert elbow.missed_reads >= 1  # the stall was seen either way
+    if reason == "fault":
+        # the servos after the elbow in the read wait for its reply, so they go silent too
+        assert "elbow" in [e.servo for e in result.faults]
+        for e in result.faults:
+            found = re.match(r"no position reply for (\d+) cycles", e.detail)
+            assert e.cause == "no reply" and found and int(found.group(1)) >= missed_cycles
+    else:
+        assert not result.faults
+
+
 def test_with_on_fault_continue_the_rest_of_the_puppet_goes_on(tmp_path: Path, reach: list[Target]) -> None:
     p = _puppet(tmp_path, on_fault="continue")
     box: dict[str, SimBus] = {}
