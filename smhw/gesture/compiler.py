@@ -72,6 +72,8 @@ class HandState:
     shape: Handshape | None
     """None: the hand chain's rest angles."""
     at_rest: bool = False
+    shape_span: Span | None = None
+    """The statement that asked for ``shape`` (for the handshape's warnings)."""
 
     def copy(self, **changes: object) -> HandState:
         out = replace(self, **changes)  # type: ignore[arg-type]
@@ -368,7 +370,7 @@ def _expand_step(step: Step, state: HandState, ctx: _Context) -> tuple[list[Key]
     if kind == "shape":
         assert step.shape is not None
         duration = ctx.time(step.duration if step.duration is not None else V.CHANGE_TIME)
-        new = state.copy(shape=step.shape)
+        new = state.copy(shape=step.shape, shape_span=step.span)
         if step.times:
             keys = []
             for i in range(step.times):
@@ -498,7 +500,11 @@ class Compiler:
         palm, fingers = s.rest_palm_fingers()
         return HandState(s.rest_position.copy(), palm, fingers, None, at_rest=True)
 
-    def angles(self, side: Side, shape: Handshape | None) -> dict[str, float]:
+    def angles(
+        self, side: Side, shape: Handshape | None, span: Span | None = None, gesture: str = ""
+    ) -> dict[str, float]:
+        """The hand chain's angles for ``shape``; the first time a shape does not fit this hand's
+        limits, a warning at ``span`` (the statement that asked for it, in ``gesture``)."""
         s = self.space.sides[side]
         if shape is None:
             return dict(s.rest_angles)
@@ -507,9 +513,11 @@ class Compiler:
             assert s.hand_geometry is not None
             resolved = hand_angles(shape, s.hand_geometry)
             if resolved.adjusted:
+                where = f"{span.where}: " if span is not None else ""
+                named = f"gesture {gesture!r}: " if gesture else ""
                 self.warnings.append(
-                    f"handshape {shape.name!r} on {s.hand}: {', '.join(resolved.adjusted)} "
-                    "brought inside the joint limits"
+                    f"{where}{named}{side} hand: handshape {shape.name!r} on {s.hand}: "
+                    f"{', '.join(resolved.adjusted)} brought inside the joint limits"
                 )
             self._angles_cache[key] = resolved.angles
         return self._angles_cache[key]
@@ -527,7 +535,7 @@ class Compiler:
         new = state.copy(at_rest=False)
         explicit_ctx = replace(ctx, word_side=side, derived=False, reflect=False)
         if "shape" in chosen:
-            new.shape = chosen["shape"][0].shape
+            new.shape, new.shape_span = chosen["shape"][0].shape, chosen["shape"][0].span
         written: dict[str, tuple[F64, Direction]] = {}
         for kind in ("palm", "fingers"):
             if kind in chosen:
@@ -799,7 +807,8 @@ class Compiler:
             targets.extend(self._arm_targets(hs, arm))
             for k in hand:
                 assert hs.hand is not None
-                targets.append(Target(hs.hand, k.t, angles=self.angles(side, k.state.shape), tau=_tau(k)))
+                angles = self.angles(side, k.state.shape, k.state.shape_span or k.span, k.label.split(":")[0])
+                targets.append(Target(hs.hand, k.t, angles=angles, tau=_tau(k)))
         targets.sort(key=lambda tg: (tg.t, tg.chain))
         return Score(targets, timelines, keys, end, list(self.warnings))
 

@@ -124,3 +124,41 @@ def test_compile_names_close_gesture_files_and_tells_a_target_file(tmp_path: Pat
         msg.startswith(f"{toml}: this is a TOML file")
         and "smhw play and smhw generate take target files" in msg
     )
+
+
+def _narrow_index_pip(tmp_path: Path) -> Path:
+    """The human body with a right index PIP that bends 30 deg at most (a fist asks for more)."""
+    text = HUMAN.read_text()
+    pip = 'name = "index_pip"\norigin = { xyz = [0, 0, -0.0265] }\naxis = [1, 0, 0]\nlimits_deg = [0, 100]'
+    assert text.count(pip) == 1
+    narrow = tmp_path / "narrow.toml"
+    narrow.write_text(text.replace(pip, pip.replace("[0, 100]", "[0, 30]")))
+    return narrow
+
+
+@pytest.mark.parametrize(
+    ("text", "where"),
+    [
+        (
+            "gesture g\n    shape fist\n    at chest\n    stroke:\n        shape five\n        shape fist\n",
+            "2:5",
+        ),
+        (
+            "gesture g\n    at chest\n    stroke:\n        shape five\n        shape fist\n",
+            "5:9",
+        ),
+    ],
+)
+def test_a_handshape_past_the_hands_limits_is_warned_where_it_is_asked_for(
+    tmp_path: Path, text: str, where: str
+) -> None:
+    """The warning named no place; it names the first statement that asks for the shape (the
+    posture line, or the stroke's step), once per hand and shape."""
+    from smhw.model.config import load_body
+
+    score = compile_score(text, load_body(_narrow_index_pip(tmp_path)))
+    shaped = [w for w in score.warnings if "handshape" in w]
+    assert shaped == [
+        f"<gesture>:{where}: gesture 'g': right hand: handshape 'fist' on right_hand: index_pip brought "
+        "inside the joint limits"
+    ]
