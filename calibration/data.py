@@ -23,32 +23,34 @@ from typing import Annotated, Literal
 
 import platformdirs
 import tomli_w
-from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
+from pydantic import Field, ValidationInfo, field_validator, model_validator
 
 from smhw import __version__
 from smhw.calibration.offsets import homing_offset_limit
 from smhw.errors import ConfigError
 from smhw.fileio import atomic_write_text
 from smhw.servos import MODEL_NAMES, get_model
+from smhw.tomlconf import INTEGER, Table
 from smhw.tomlconf import load as load_toml
 
 FORMAT_VERSION = 1
+Direction = Annotated[Literal[1, -1], INTEGER]
+"""Which way a servo's ticks run for a positive angle: the integer 1 or -1."""
 
 
-class ServoCalibration(BaseModel):
+class ServoCalibration(Table):
     """The calibration of one servo (one actuator of the puppet's servo map).
 
-    Strict types: a quoted number or ``true`` is refused, not coerced (a hand-edited file that
-    says ``direction = true`` means something the file format has no word for).
+    Strict types (:class:`~smhw.tomlconf.Table`): a quoted number or ``true`` is refused, not
+    coerced (a hand-edited file that says ``direction = true`` means something the file format
+    has no word for).
     """
-
-    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
 
     bus: str = Field(min_length=1, description="bus name in the puppet config")
     id: Annotated[int, Field(ge=0, le=253)]
     model: str
     homing_offset: int = Field(0, description="raw signed Homing Offset value expected in EEPROM (0: none)")
-    direction: Literal[1, -1] = 1
+    direction: Direction = 1
     range_min: int = Field(description="lowest safe Present Position, ticks")
     range_max: int = Field(description="highest safe Present Position, ticks")
     reference_ticks: int = Field(description="Present Position in the reference pose, ticks")
@@ -59,13 +61,6 @@ class ServoCalibration(BaseModel):
     def _known_model(cls, value: str) -> str:
         if value not in MODEL_NAMES:
             raise ValueError(f"unknown servo model {value!r}; known models: {', '.join(MODEL_NAMES)}")
-        return value
-
-    @field_validator("direction", mode="before")
-    @classmethod
-    def _integer_direction(cls, value: object) -> object:
-        if type(value) is not int:  # Literal[1, -1] alone would take true and 1.0 for 1
-            raise ValueError("must be the integer 1 or -1")
         return value
 
     @field_validator("homing_offset")
@@ -145,12 +140,10 @@ class ServoCalibration(BaseModel):
         return (a, b) if a <= b else (b, a)
 
 
-class Calibration(BaseModel):
+class Calibration(Table):
     """A puppet's calibration file."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    format: Literal[1] = 1
+    format: Annotated[Literal[1], INTEGER] = 1
     puppet: str = Field(min_length=1)
     created: str = Field(default_factory=lambda: datetime.now(UTC).isoformat(timespec="seconds"))
     smhw_version: str = __version__

@@ -38,9 +38,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
 from smhw.bundled import resolve_steps
+from smhw.calibration.data import Direction
 from smhw.calibration.flow import PHASES, Calibrator, Reading
 from smhw.calibration.puppet import reference_angle
 from smhw.errors import ConfigError
@@ -51,43 +52,39 @@ from smhw.sim.clock import VirtualClock as SimClock
 from smhw.sim.config import BusSpec as SimBusSpec
 from smhw.sim.config import ServoSpec as SimServoSpec
 from smhw.sim.config import build_bus, check_register
-from smhw.tomlconf import TomlFile, load
+from smhw.tomlconf import INTEGER, Table, TomlFile, load
 
 Seconds = Annotated[float, Field(gt=0, le=3600, allow_inf_nan=False)]
 DEFAULT_DURATION = {"reference": 0.2, "sweep": 5.0, "direction": 1.0}
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-class SimMount(_Strict):
+class SimMount(Table):
     """How a simulated servo sits on its joint: what a real calibration has to find out."""
 
     zero: Annotated[float, Field(allow_inf_nan=False)] | None = None
     """Shaft position (ticks, before any homing offset) at servo angle 0; default mid-range."""
-    direction: Literal[1, -1] = 1
+    direction: Direction = 1
     """Sign of the shaft's ticks for a positive servo angle."""
     homing_offset: int = 0
     """The servo's EEPROM Homing Offset before calibration."""
 
 
-class SimSetup(_Strict):
-    servos: dict[str, SimMount] = {}
+class SimSetup(Table):
+    servos: dict[str, SimMount] = Field(default_factory=dict)
 
 
-class Step(_Strict):
+class Step(Table):
     do: Literal["reference", "sweep", "direction"]
     duration: Seconds | None = None
     """Seconds of sampling (default 0.2 reference, 5 sweep, 1 direction)."""
-    hand: dict[str, list[Annotated[float, Field(allow_inf_nan=False)]]] = {}
+    hand: dict[str, list[Annotated[float, Field(allow_inf_nan=False)]]] = Field(default_factory=dict)
     """Simulator: servo angles (rad) each servo's hand visits in turn, evenly over the step."""
-    unplug: dict[str, Annotated[float, Field(ge=0, allow_inf_nan=False)]] = {}
+    unplug: dict[str, Annotated[float, Field(ge=0, allow_inf_nan=False)]] = Field(default_factory=dict)
     """Simulator: unplug these servos this many seconds into the step."""
 
 
-class StepsFile(_Strict):
-    version: Literal[1] = 1
+class StepsFile(Table):
+    version: Annotated[Literal[1], INTEGER] = 1
     rate: Annotated[float, Field(gt=0, le=1000, allow_inf_nan=False)] = 50.0
     """Samples per second."""
     sim: SimSetup | None = None

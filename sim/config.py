@@ -23,7 +23,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
 from smhw.errors import ConfigError
 from smhw.servos import MODEL_NAMES, ServoModel, UnknownRegisterError, get_model
@@ -31,7 +31,7 @@ from smhw.sim.bus import SimBus
 from smhw.sim.clock import Clock
 from smhw.sim.faults import FaultPlan, check_servo_ids, parse_spec
 from smhw.sim.servo import make_servo
-from smhw.tomlconf import KeyPath, TomlFile, load
+from smhw.tomlconf import KeyPath, Table, TomlFile, load
 
 FAMILY = {
     "dxl2": "Dynamixel Protocol 2.0",
@@ -62,8 +62,7 @@ class BusSpec:
 # -- the TOML file --------------------------------------------------------------------------------
 
 
-class _ServoEntry(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+class _ServoEntry(Table):
     id: int = Field(ge=0, le=253)
     model: str
     position: float | None = None
@@ -72,8 +71,7 @@ class _ServoEntry(BaseModel):
     registers: dict[str, int] = Field(default_factory=dict)
 
 
-class _SimFile(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+class _SimFile(Table):
     version: int = Field(default=1, ge=1, le=1)
     baud: int | None = Field(default=None, gt=0)
     seed: int = 0

@@ -3,6 +3,8 @@
 ``tomllib`` parses but forgets where things were. :func:`load` keeps the text so that a later
 validation error (from pydantic or from hand-written checks) can be turned into a
 :class:`~smhw.errors.ConfigError` naming the line of the offending key, via :class:`TomlFile.error`.
+
+Every schema of such a file is a :class:`Table`: the one definition of how strict its values are.
 """
 
 from __future__ import annotations
@@ -20,7 +22,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TypeVar
 
-from pydantic import BaseModel, ValidationError
+from pydantic import BaseModel, ConfigDict, GetCoreSchemaHandler, Strict, ValidationError
+from pydantic_core import CoreSchema, core_schema
 
 from smhw.bundled import not_found
 from smhw.errors import ConfigError
@@ -31,6 +34,45 @@ M = TypeVar("M", bound=BaseModel)
 
 _HEADER = re.compile(r"^\s*(\[\[?)\s*([^\]]+?)\s*\]\]?\s*(#.*)?$")
 _KEY = re.compile(r"""^\s*("[^"]*"|'[^']*'|[A-Za-z0-9_\-]+(?:\s*\.\s*[A-Za-z0-9_\-]+)*)\s*=""")
+
+
+class Table(BaseModel):
+    """Base of every schema of a file users write (body, puppet, calibration, targets, world, ...).
+
+    Unknown keys are errors, and values are never converted from one TOML type to another
+    (pydantic's strict mode): a quoted number (``rate = "100"``), ``true`` or ``1`` where the other
+    belongs, a float where a whole number belongs (``id = 5.0``) are errors naming file, line and
+    key. An integer is fine where a float belongs (``rate = 100``). Two kinds of field say so
+    on their annotation, as strict mode alone would get them wrong: tuples take TOML arrays
+    (:data:`ARRAY`), and a ``Literal`` of integers takes only integers (:data:`INTEGER`).
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+
+
+ARRAY = Strict(False)
+"""On a tuple field of a :class:`Table` (``Annotated[tuple[float, float], ARRAY]``): a TOML array
+is taken, which strict mode refuses (it wants a Python tuple). The items stay strict."""
+
+
+class _Integer:
+    """See :data:`INTEGER`."""
+
+    def __get_pydantic_core_schema__(self, source: Any, handler: GetCoreSchemaHandler) -> CoreSchema:
+        allowed = " or ".join(str(v) for v in typing.get_args(source))
+
+        def integer(value: Any) -> Any:
+            if type(value) is not int:
+                raise ValueError(f"must be the integer {allowed}")
+            return value
+
+        return core_schema.no_info_before_validator_function(integer, handler(source))
+
+
+INTEGER = _Integer()
+"""On a ``Literal`` of integers in a :class:`Table` (``Annotated[Literal[1, -1], INTEGER]``): the
+value must be written as one of those integers. pydantic's Literal, even strict, takes ``true``
+and ``1.0`` for 1."""
 
 
 def _split_dotted(key: str) -> list[str]:

@@ -15,32 +15,29 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import Field, ValidationError, model_validator
 
 from smhw.bundled import referenced, resolve_config
 from smhw.model import kinematics
 from smhw.model.chains import Body, Chain, Joint
 from smhw.model.params import LoopParams
 from smhw.model.rotations import rpy_matrix, transform
-from smhw.tomlconf import KeyPath, TomlFile, load
+from smhw.tomlconf import ARRAY, INTEGER, KeyPath, Table, TomlFile, load
 
 Finite = Annotated[float, Field(allow_inf_nan=False)]
-Vec3 = tuple[Finite, Finite, Finite]
+Vec3 = Annotated[tuple[Finite, Finite, Finite], ARRAY]
+Pair = Annotated[tuple[Finite, Finite], ARRAY]
 SCHEMA_VERSION = 1
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-class OriginSpec(_Strict):
+class OriginSpec(Table):
     """A fixed transform: translation ``xyz`` (length unit of the file) then URDF ``rpy`` (rad)."""
 
     xyz: Vec3 = (0.0, 0.0, 0.0)
     rpy: Vec3 = (0.0, 0.0, 0.0)
 
 
-class JointSpec(_Strict):
+class JointSpec(Table):
     """One revolute joint. Angles in rad, or in degrees with the ``_deg`` fields."""
 
     name: Annotated[str, Field(min_length=1, pattern=r"^[A-Za-z_][A-Za-z0-9_]*$")]
@@ -48,8 +45,8 @@ class JointSpec(_Strict):
     """Joint this one hangs from; default the previous joint; ``"root"`` for the chain's base frame."""
     origin: OriginSpec = OriginSpec()
     axis: Vec3
-    limits: tuple[Finite, Finite] | None = None
-    limits_deg: tuple[Finite, Finite] | None = None
+    limits: Pair | None = None
+    limits_deg: Pair | None = None
     rest: Finite | None = None
     rest_deg: Finite | None = None
 
@@ -73,21 +70,21 @@ class JointSpec(_Strict):
         return math.radians(self.rest_deg) if self.rest_deg is not None else None
 
 
-class EndSpec(_Strict):
+class EndSpec(Table):
     """The chain's end point: a point ``xyz`` in the frame of ``joint`` (default the last joint)."""
 
     joint: str | None = None
     xyz: Vec3 = (0.0, 0.0, 0.0)
 
 
-class UrdfJointOverride(_Strict):
-    limits: tuple[Finite, Finite] | None = None
-    limits_deg: tuple[Finite, Finite] | None = None
+class UrdfJointOverride(Table):
+    limits: Pair | None = None
+    limits_deg: Pair | None = None
     rest: Finite | None = None
     rest_deg: Finite | None = None
 
 
-class ChainSpec(_Strict):
+class ChainSpec(Table):
     """One chain: exactly one of ``joints``, ``mirror`` or ``urdf``."""
 
     root: str = "body"
@@ -103,7 +100,7 @@ class ChainSpec(_Strict):
     """URDF file (relative to this config) to read the joints from, with ``base_link`` and ``tip_link``."""
     base_link: str | None = None
     tip_link: str | None = None
-    joint_overrides: dict[str, UrdfJointOverride] = {}
+    joint_overrides: dict[str, UrdfJointOverride] = Field(default_factory=dict)
 
     @model_validator(mode="after")
     def _one_source(self) -> ChainSpec:
@@ -117,10 +114,10 @@ class ChainSpec(_Strict):
         return self
 
 
-class BodySpec(_Strict):
+class BodySpec(Table):
     """The body part of a config file; puppet configs reuse these fields."""
 
-    version: Literal[1]
+    version: Annotated[Literal[1], INTEGER]
     name: str = "body"
     base: str | None = None
     """Another body file (relative to this one) whose chains this body starts from."""
@@ -129,8 +126,8 @@ class BodySpec(_Strict):
     length_unit: Literal["m", "stature"] = "m"
     stature: Annotated[float, Field(gt=0, allow_inf_nan=False)] | None = None
     """m: the body height; with ``length_unit = "stature"`` every length is a fraction of it."""
-    loop: dict[str, Any] = {}
-    chains: dict[str, ChainSpec] = {}
+    loop: dict[str, Any] = Field(default_factory=dict)
+    chains: dict[str, ChainSpec] = Field(default_factory=dict)
 
 
 # ---- building ----------------------------------------------------------------------------------

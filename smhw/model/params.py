@@ -8,13 +8,15 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import ConfigDict, Field, model_validator
+
+from smhw.tomlconf import Table
 
 
-class LoopParams(BaseModel):
+class LoopParams(Table):
     """The servo loop of one chain: sigmoid gain, output filter, joint-limit barrier, tolerances."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+    model_config = ConfigDict(allow_inf_nan=False)
 
     rate: float = Field(default=1000.0, gt=0, le=100_000, description="integration rate, Hz")
     gain_low: float = Field(default=3.0, gt=0, description="gain g far from the target, 1/s")

@@ -23,13 +23,13 @@ from types import MappingProxyType
 from typing import Annotated, Literal, get_args
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from smhw.errors import ConfigError
 from smhw.fileio import atomic_write_text
 from smhw.model.chains import Body
 from smhw.model.rotations import matrix_quat, rpy_matrix
-from smhw.tomlconf import KeyPath, TomlFile, load, loads
+from smhw.tomlconf import INTEGER, KeyPath, Table, TomlFile, load, loads
 
 DEFAULT_TAU = 0.02
 """s^2: a Gaussian of standard deviation 0.1 s around the target time."""
@@ -188,20 +188,13 @@ def check_order(targets: Sequence[Target]) -> list[tuple[int, str]]:
 # ---- the TOML file -----------------------------------------------------------------------------
 
 
-class _Schema(BaseModel):
-    """Strict: a string, a boolean or an array where a number belongs is an error, not coerced
-    (``t = "0.8"``, ``K = true``); integers are fine for floats."""
-
-    model_config = ConfigDict(extra="forbid", strict=True)
-
-
 def _count(values: list[float], n: int, what: str) -> list[float]:
     if len(values) != n:
         raise ValueError(f"needs {n} numbers {what}")
     return values
 
 
-class _Orientation(_Schema):
+class _Orientation(Table):
     rpy: list[Finite] | None = None
     quat: list[Finite] | None = None
 
@@ -233,14 +226,14 @@ class _Orientation(_Schema):
         return (float(q[0]), float(q[1]), float(q[2]), float(q[3]))
 
 
-class _Defaults(_Schema):
+class _Defaults(Table):
     tau: Positive = DEFAULT_TAU
     K: Positive = DEFAULT_K
     hold: Annotated[float, Field(ge=0, allow_inf_nan=False)] = 0.0
     blend: Blend = "gaussian"
 
 
-class _Entry(_Schema):
+class _Entry(Table):
     chain: str
     t: Finite
     position: list[Finite] | None = None
@@ -253,10 +246,10 @@ class _Entry(_Schema):
     blend: Blend | None = None
 
 
-class _File(_Schema):
-    version: Literal[1]
+class _File(Table):
+    version: Annotated[Literal[1], INTEGER]
     defaults: _Defaults = _Defaults()
-    target: list[_Entry] = []
+    target: list[_Entry] = Field(default_factory=list)
 
 
 _TARGET_HEADER = re.compile(r"^\s*\[\[\s*target\s*\]\]\s*(#.*)?$")

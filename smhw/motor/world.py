@@ -28,14 +28,14 @@ from typing import Annotated
 
 import numpy as np
 from numpy.typing import NDArray
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field, model_validator
 
 from smhw.errors import ConfigError
 from smhw.model import kinematics
 from smhw.model.chains import Body
 from smhw.model.controller import Controller
 from smhw.motor.events import Event
-from smhw.tomlconf import load
+from smhw.tomlconf import Table, load
 
 F64 = NDArray[np.float64]
 Finite = Annotated[float, Field(allow_inf_nan=False)]
@@ -46,11 +46,7 @@ DEFAULT_TILT_DEG = 10.0
 """Anterior pelvic tilt in walking, about 10 degrees (hip angles are measured from the pelvis)."""
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-class Step(_Strict):
+class Step(Table):
     """A raised block of ground from ``x0`` to ``x1`` (m), its top at ``height`` (m)."""
 
     x0: Finite
@@ -64,7 +60,7 @@ class Step(_Strict):
         return self
 
 
-class Obstacle(_Strict):
+class Obstacle(Table):
     """A box across the walkway: from ``x0`` to ``x1`` and from ``z0`` to ``z1`` (m)."""
 
     name: str = "obstacle"
@@ -80,7 +76,7 @@ class Obstacle(_Strict):
         return self
 
 
-class WorldSpec(_Strict):
+class WorldSpec(Table):
     """A world file (TOML, ``version = 1``); every field is optional."""
 
     version: Annotated[int, Field(ge=1, le=1)] = 1
@@ -91,10 +87,10 @@ class WorldSpec(_Strict):
     """m: a foot higher than this above the ground has lifted off."""
     start_x: Finite = 0.0
     """m: where the body starts, standing."""
-    feet: dict[str, str] = {}
+    feet: dict[str, str] = Field(default_factory=dict)
     """foot name -> leg chain (default: every chain named ``<side>_leg`` gives ``<side>_foot``)."""
-    steps: list[Step] = []
-    obstacles: list[Obstacle] = []
+    steps: list[Step] = Field(default_factory=list)
+    obstacles: list[Obstacle] = Field(default_factory=list)
 
 
 def load_world(path: str | Path) -> WorldSpec:

@@ -32,11 +32,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import Field, ValidationError
 
 from smhw.bundled import resolve_config
 from smhw.calibration.data import (
     Calibration,
+    Direction,
     ServoCalibration,
     default_path,
     range_overlap_problem,
@@ -52,7 +53,7 @@ from smhw.servos import MODEL_NAMES, ServoModel, get_model
 from smhw.sim.config import BusSpec as SimBusSpec
 from smhw.sim.config import ServoSpec as SimServoSpec
 from smhw.sim.config import check_bus
-from smhw.tomlconf import KeyPath, TomlFile, load
+from smhw.tomlconf import KeyPath, Table, TomlFile, load
 
 Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 Policy = Literal["rest", "hold", "off"]
@@ -60,11 +61,7 @@ Policy = Literal["rest", "hold", "off"]
 holding the last pose with torque on; torque off at once."""
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-class BusSpec(_Strict):
+class BusSpec(Table):
     """One serial chain of servos."""
 
     url: str | None = None
@@ -79,7 +76,7 @@ class BusSpec(_Strict):
     2 µs steps); "keep" leaves the servos' own (smhw.runtime.settings)."""
 
 
-class ServoSpec(_Strict):
+class ServoSpec(Table):
     """One servo of the servo map: where it is and which model joints it drives."""
 
     bus: str
@@ -94,19 +91,19 @@ class ServoSpec(_Strict):
     no-load speed."""
 
 
-class CalibrationSpec(_Strict):
+class CalibrationSpec(Table):
     """A calibration written in the puppet file (fields of ``smhw.calibration.data.ServoCalibration``);
     missing fields take the uncalibrated defaults (mid-range is angle 0, direction +1, full range)."""
 
     homing_offset: int | None = None
-    direction: Literal[1, -1] | None = None
+    direction: Direction | None = None
     range_min: int | None = None
     range_max: int | None = None
     reference_ticks: int | None = None
     reference_angle: Annotated[float, Field(allow_inf_nan=False)] | None = None
 
 
-class WatchdogSpec(_Strict):
+class WatchdogSpec(Table):
     """When a servo counts as failed (checked every cycle; slow registers every ``slow_every``)."""
 
     missed_cycles: Annotated[int, Field(ge=1, le=1000)] = 5
@@ -128,7 +125,7 @@ target is one cycle long and the summary cannot say what the puppet did; above 2
 bus answers in a period."""
 
 
-class RuntimeSpec(_Strict):
+class RuntimeSpec(Table):
     rate: Annotated[float, Field(ge=RATE_MIN, le=RATE_MAX, allow_inf_nan=False)] = 100.0
     """Bus cycles per second (the model integrates at its own rate in between)."""
     slow_every: Annotated[int, Field(ge=1, le=10_000)] = 10
