@@ -3,8 +3,8 @@
 A quoted number, ``true`` for a number, or a float where a whole number belongs is an error naming
 the file, the line and the key, in every kind of file: body, loop parameters, puppet (buses,
 servos, calibration, runtime, watchdog), world, sim bus, calibration steps and calibration files,
-as target files already were. An integer where a float belongs and a TOML array for a tuple field
-still load.
+as target files already were (but for ``version = 1.0``). An integer where a float belongs and a
+TOML array for a tuple field still load.
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ from smhw.errors import ConfigError
 from smhw.model.config import BodySpec, load_body
 from smhw.model.params import LoopParams
 from smhw.model.targets import _File as TargetFile
+from smhw.model.targets import load_targets
 from smhw.motor.world import WorldSpec, load_world
 from smhw.runtime.config import PuppetSpec, load_puppet
 from smhw.sim.config import _SimFile, load_config
@@ -47,6 +48,8 @@ voltage = 12
 registers = { return_delay_time = 0 }
 """
 
+TARGETS = 'version = 1\n\n[[target]]\nchain = "right_arm"\nt = 0.5\nposition = [0.3, -0.2, -0.25]\n'
+
 Loader = Callable[[Path], object]
 
 
@@ -57,6 +60,10 @@ def _no_user_calibration(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Non
 
 def _steps(path: Path) -> Steps:
     return load_steps(path, load_puppet("so101"))
+
+
+def _targets(path: Path) -> object:
+    return load_targets(path, load_body("human"))
 
 
 def _calibration_text(tmp_path: Path) -> str:
@@ -71,6 +78,7 @@ FILES: dict[str, tuple[Callable[[Path], str], Loader]] = {
     "sim": (lambda _: SIM, load_config),
     "steps": (lambda _: STEPS, _steps),
     "calibration": (_calibration_text, load_calibration),
+    "targets": (lambda _: TARGETS, _targets),
 }
 
 # (file kind, text to change, what it becomes, key in the message, words of the message)
@@ -152,6 +160,7 @@ REFUSED = [
     ),
     ("steps", "version = 1", "version = 1.0", "version", "must be the integer 1 (got 1.0)"),
     ("calibration", "format = 1", "format = 1.0", "format", "must be the integer 1 (got 1.0)"),
+    ("targets", "version = 1", "version = 1.0", "version", "must be the integer 1 (got 1.0)"),
 ]
 
 
