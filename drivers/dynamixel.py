@@ -52,10 +52,28 @@ P1_ALARM_BITS = {0x01: "input voltage", 0x04: "overheating", 0x20: "overload"}
 P1_ERROR_BITS = {0x02: "angle limit", 0x08: "range", 0x40: "instruction"}
 P1_CHECKSUM = 0x10
 
-P2_LAYOUT = Layout(id_at=4, error_at=8, data_at=9, success=rd.COMM_SUCCESS, corrupt=rd.COMM_RX_CORRUPT)
-P1_LAYOUT = Layout(id_at=2, error_at=4, data_at=5, success=rd.COMM_SUCCESS, corrupt=rd.COMM_RX_CORRUPT)
 P2_STATUS_OVERHEAD = 11  # header 4, ID, LEN 2, INST, ERR, CRC 2
 P1_STATUS_OVERHEAD = 6  # header 2, ID, LEN, ERR, CHK
+P2_LAYOUT = Layout(
+    id_at=4,
+    error_at=8,
+    data_at=9,
+    success=rd.COMM_SUCCESS,
+    corrupt=rd.COMM_RX_CORRUPT,
+    header=bytes((0xFF, 0xFF, 0xFD, 0x00)),
+    overhead=P2_STATUS_OVERHEAD,
+    length_bytes=2,
+    stuffed=True,
+)
+P1_LAYOUT = Layout(
+    id_at=2,
+    error_at=4,
+    data_at=5,
+    success=rd.COMM_SUCCESS,
+    corrupt=rd.COMM_RX_CORRUPT,
+    header=bytes((0xFF, 0xFF)),
+    overhead=P1_STATUS_OVERHEAD,
+)
 P2_SYNC_READ_OVERHEAD = 14  # header 4, ID, LEN 2, INST, address 2, length 2, CRC 2; + 1 per ID
 P1_BULK_READ_OVERHEAD = 7  # header 2, ID, LEN, INST, 0x00, CHK; + 3 per servo (length, ID, address)
 P2_FAST_REPLY_OVERHEAD = 8  # header 4, ID, LEN 2, INST; then (error, ID, data, CRC 2) per servo

@@ -37,8 +37,16 @@ ALARM_BITS = {
 }
 """Status byte bits (also Servo Status, address 65), servo-protocols.md §4.5."""
 
-LAYOUT = Layout(id_at=2, error_at=4, data_at=5, success=sd.COMM_SUCCESS, corrupt=sd.COMM_RX_CORRUPT)
 STATUS_OVERHEAD = 6  # FF FF ID LEN ERR CHK
+LAYOUT = Layout(
+    id_at=2,
+    error_at=4,
+    data_at=5,
+    success=sd.COMM_SUCCESS,
+    corrupt=sd.COMM_RX_CORRUPT,
+    header=bytes((0xFF, 0xFF)),
+    overhead=STATUS_OVERHEAD,
+)
 SYNC_READ_OVERHEAD = 8  # FF FF ID LEN INST address length CHK; + 1 per ID
 SYNC_WRITE_OVERHEAD = 8  # FF FF ID LEN INST address length CHK; + (ID + data) per servo
 BROADCAST_SLOT_MS = 3.0

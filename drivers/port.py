@@ -29,7 +29,8 @@ class DriverPort(SdkPort):
     def __init__(self, transport: Transport, latency_ms: float) -> None:
         super().__init__(transport, latency_ms=latency_ms)
         self._ahead = bytearray()
-        self._tap: bytearray | None = None
+        self._taps: list[bytearray] = []
+        self._arrived = 0  # bytes received from the transport so far
         self._tx_end = 0.0  # ms on the transport clock when the bytes written so far leave the wire
         self._deadline = transport.now()
 
@@ -66,18 +67,25 @@ class DriverPort(SdkPort):
         return len(self._ahead)
 
     def tap(self) -> None:
-        """Keep a copy of every byte received from now on (for :meth:`untap`)."""
-        self._tap = bytearray()
+        """Keep a copy of every byte received from now on (for :meth:`untap`). Taps nest: a
+        group read that keeps its bytes inside a ping that keeps its own."""
+        self._taps.append(bytearray())
 
     def untap(self) -> bytes:
-        """The bytes received since :meth:`tap`; stops keeping them."""
-        data = bytes(self._tap or b"")
-        self._tap = None
-        return data
+        """The bytes received since the latest :meth:`tap`; stops keeping them."""
+        return bytes(self._taps.pop()) if self._taps else b""
+
+    @property
+    def consumed(self) -> int:
+        """How many received bytes have been taken from the port so far (by the SDKs' reads, or
+        :meth:`consume`/:meth:`drain`; :meth:`unread` gives bytes back): the difference over a
+        packet read is the bytes it took, the ones its framing skipped included."""
+        return self._arrived - len(self._ahead)
 
     def _received(self, data: bytes) -> bytes:
-        if self._tap is not None:
-            self._tap += data
+        self._arrived += len(data)
+        for kept in self._taps:
+            kept.extend(data)
         return data
 
     def send(self, packet: bytes) -> None:

@@ -80,10 +80,10 @@ def test_damaged_servo_fails_alone(make: MakeBus) -> None:
     got = bus.sync_read("present_position", SIX)
     assert sorted(got) == [1, 2, 3, 4, 6]
     err = got.failures[5]
-    # a reply cut to a byte or two frames as nothing (a timeout); longer stubs fail their CRC
-    assert isinstance(err, (CorruptReplyError, NoReplyError)) and "after 3 tries" in str(err)
+    # every stub is a damaged reply, even one cut to a byte or two that frames as nothing
+    assert isinstance(err, CorruptReplyError) and "after 3 tries" in str(err)
     h = bus.health()[5]
-    assert h.crc_errors >= 1 and h.crc_errors + h.timeouts == 3
+    assert (h.crc_errors, h.timeouts) == (3, 0)
     assert all(bus.health()[i].retries == 0 for i in (1, 2, 3, 4, 6))
 
 
