@@ -253,7 +253,6 @@ def _open(kinds: list[Any]) -> Iterator[Any]:
         kind = todo.pop()
         yield kind
         todo += [a for a in getattr(kind, "__args__", ()) if not isinstance(a, str | int)]
-        todo += list((getattr(kind, "__origin__", None) and [kind.__origin__]) or [])
 
 
 def _models(root: type[BaseModel]) -> Iterator[type[BaseModel]]:
