@@ -115,13 +115,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.stdout = stdout
 
 
-class _StdoutFailed(Exception):
+class _StdoutFailed(OSError):
     """A write to stdout failed (the reader is gone, the disk is full ...). Raised in place of the
     OSError so that main() can tell it from the OSError of anything else a command touches (a
-    serial port, a file) and name standard output only when it was standard output."""
+    serial port, a file) and name standard output only when it was standard output. It is an
+    OSError with the cause's errno, so a command that rides out a lost terminal (``smhw play``
+    after a hang-up: the show still ends by its policy) catches it as before."""
 
     def __init__(self, cause: OSError) -> None:
-        super().__init__(str(cause))
+        super().__init__(cause.errno, cause.strerror or str(cause))
         self.cause = cause
 
 
