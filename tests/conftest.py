@@ -1,4 +1,5 @@
-"""Shared test configuration: ``smhw sim serve`` on a pseudo-terminal, for every test directory."""
+"""Shared test configuration for every test directory: ``smhw sim serve`` on a pseudo-terminal,
+and the human body of configs/human.toml, loaded once."""
 
 from __future__ import annotations
 
@@ -6,12 +7,37 @@ import select
 import subprocess
 import sys
 from collections.abc import Iterator
+from functools import cache
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import pytest
 
+if TYPE_CHECKING:
+    from smhw.model.chains import Body
+
 SMHW = str(Path(sys.executable).with_name("smhw"))
 """The console script of the installed package (the venv running the tests)."""
+
+ROOT = Path(__file__).resolve().parents[1]
+HUMAN = ROOT / "configs" / "human.toml"
+"""The human body config the lexicon, the motor programs and most model tests are written for."""
+
+
+@cache
+def human() -> Body:
+    """The body of :data:`HUMAN`, loaded once for the whole run (one object: do not change it).
+    Call it where a fixture cannot go (module level, helpers); tests can ask for the ``human``
+    fixture instead."""
+    from smhw.model.config import load_body  # imported here: most test directories never need it
+
+    return load_body(HUMAN)
+
+
+@pytest.fixture(name="human", scope="session")
+def _human_fixture() -> Body:
+    """The same body as :func:`human`."""
+    return human()
 
 
 class Servers:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from functools import cache
 from pathlib import Path
 
 import numpy as np
@@ -13,18 +12,10 @@ from smhw.cli import main
 from smhw.demonstration import extract_targets, path_from_recording
 from smhw.errors import ConfigError
 from smhw.model import kinematics
-from smhw.model.chains import Body
-from smhw.model.config import load_body
 from smhw.model.targets import Target, load_targets
 from smhw.viz.recording import Recording, read_recording, simulate
 
-ROOT = Path(__file__).resolve().parents[2]
-HUMAN = ROOT / "configs" / "human.toml"
-
-
-@cache
-def human() -> Body:
-    return load_body(HUMAN)
+from ..conftest import HUMAN, human
 
 
 def _min_jerk(p0: np.ndarray, p1: np.ndarray, seconds: float) -> np.ndarray:

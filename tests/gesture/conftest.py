@@ -1,18 +1,10 @@
-"""What the gesture tests share: the human body the lexicon is written for, loaded once."""
+"""What the gesture tests share: the human body the lexicon is written for (tests/conftest.py,
+loaded once) and the lexicon's directory."""
 
 from __future__ import annotations
 
-from functools import cache
-from pathlib import Path
+from ..conftest import HUMAN as HUMAN  # re-exported: the gesture tests import them from here
+from ..conftest import ROOT as ROOT
+from ..conftest import human as human
 
-from smhw.model.chains import Body
-from smhw.model.config import load_body
-
-ROOT = Path(__file__).resolve().parents[2]
-HUMAN = ROOT / "configs" / "human.toml"
 LEXICON = ROOT / "configs" / "gestures"
-
-
-@cache
-def human() -> Body:
-    return load_body(HUMAN)

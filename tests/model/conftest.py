@@ -1,4 +1,5 @@
-"""Shared fixtures: the human body of configs/human.toml and the small test bodies beside this file."""
+"""Shared fixtures: the human body (``human``, from tests/conftest.py) and the small test bodies
+beside this file."""
 
 from __future__ import annotations
 
@@ -9,14 +10,9 @@ import pytest
 from smhw.model.chains import Body
 from smhw.model.config import load_body
 
-ROOT = Path(__file__).resolve().parents[2]
-HUMAN = ROOT / "configs" / "human.toml"
+from ..conftest import HUMAN as HUMAN  # re-exported: the model tests import it from here
+
 CONFIGS = Path(__file__).resolve().parent / "configs"
-
-
-@pytest.fixture(scope="session")
-def human() -> Body:
-    return load_body(HUMAN)
 
 
 @pytest.fixture(scope="session")
