@@ -162,3 +162,27 @@ def test_a_handshape_past_the_hands_limits_is_warned_where_it_is_asked_for(
         f"<gesture>:{where}: gesture 'g': right hand: handshape 'fist' on right_hand: index_pip brought "
         "inside the joint limits"
     ]
+
+
+def test_smhw_compile_names_the_gesture_file_of_a_handshape_warning(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    src = tmp_path / "fist.gesture"
+    src.write_text("gesture g\n    at chest\n    stroke:\n        shape fist\n")
+    assert (
+        main(
+            [
+                "compile",
+                str(src),
+                "--config",
+                str(_narrow_index_pip(tmp_path)),
+                "-o",
+                str(tmp_path / "t.toml"),
+            ]
+        )
+        == 0
+    )
+    err = capsys.readouterr().err
+    assert (
+        f"smhw compile: warning: {src}:4:9: gesture 'g': right hand: handshape 'fist' on right_hand: " in err
+    )
