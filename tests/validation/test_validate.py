@@ -13,8 +13,7 @@ from smhw.cli import main
 from smhw.validation import runner
 from smhw.validation.base import Study, StudyContext, StudyResult
 
-ROOT = Path(__file__).resolve().parents[2]
-HUMAN = ROOT / "configs" / "human.toml"
+from ..conftest import HUMAN, ROOT
 
 
 @pytest.fixture(scope="module")

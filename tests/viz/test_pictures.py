@@ -14,8 +14,8 @@ from smhw.errors import ConfigError
 from smhw.viz.plot import PlotWarning, draw_recording, moving_chains, plot_recording
 from smhw.viz.recording import read_recording
 
-ROOT = Path(__file__).resolve().parents[2]
-HUMAN = ROOT / "configs" / "human.toml"
+from ..conftest import HUMAN, ROOT
+
 LEXICON = ROOT / "configs" / "gestures"
 
 
