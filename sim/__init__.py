@@ -17,13 +17,14 @@ from collections.abc import Mapping
 
 from smhw.servos import get_model
 from smhw.sim.bus import SimBus, SimBusError
-from smhw.sim.clock import MonotonicClock, VirtualClock
+from smhw.sim.clock import ClockError, MonotonicClock, VirtualClock
 from smhw.sim.faults import FaultPlan
 from smhw.sim.servo import AXServo, FeetechServo, Refusal, SimServo, XServo, make_servo
 from smhw.sim.transport import SimTransport
 
 __all__ = [
     "AXServo",
+    "ClockError",
     "FaultPlan",
     "FeetechServo",
     "MonotonicClock",

@@ -205,7 +205,8 @@ class SimBus:
             s.refresh()
 
     def advance(self, dt: float) -> None:
-        """Let ``dt`` seconds pass (virtual clock only)."""
+        """Let ``dt`` seconds pass (virtual clock only; ``dt`` finite and >= 0, else a
+        :class:`~smhw.sim.clock.ClockError` and the bus is as it was)."""
         clock = self.clock
         if not isinstance(clock, VirtualClock):
             raise SimBusError("advance() needs the virtual clock; a real-time bus runs on its own")

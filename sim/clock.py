@@ -7,8 +7,16 @@ minutes of bus traffic take as long as the Python that processes them.
 
 from __future__ import annotations
 
+import math
+import numbers
 import time
 from typing import Protocol
+
+from smhw.errors import SmhwError
+
+
+class ClockError(SmhwError, ValueError):
+    """A step of virtual time that cannot be: backwards, or not a finite number of seconds."""
 
 
 class Clock(Protocol):
@@ -29,9 +37,10 @@ class VirtualClock:
             self._t = float(t)
 
     def advance(self, dt: float) -> None:
-        if dt < 0:
-            raise ValueError(f"cannot go back in time ({dt} s)")
-        self._t += dt
+        """Let ``dt`` seconds pass: a finite number >= 0 (checked first, so a bad one changes nothing)."""
+        if isinstance(dt, bool) or not isinstance(dt, numbers.Real) or not math.isfinite(dt) or dt < 0:
+            raise ClockError(f"dt must be a finite number of seconds >= 0, not {dt!r}")
+        self._t += float(dt)
 
 
 class MonotonicClock:

@@ -1,0 +1,23 @@
+"""The simulator refuses nonsense where it is given (a clear SmhwError), and stays usable."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from smhw.errors import SmhwError
+from smhw.sim import ClockError, sim_bus
+
+
+@pytest.mark.parametrize("dt", [math.nan, math.inf, -math.inf, -0.5, "1"])
+def test_advance_refuses_a_bad_dt_and_leaves_the_bus_usable(dt: object) -> None:
+    bus = sim_bus({1: "xl430-w250"}, baudrate=1_000_000)
+    bus.advance(0.25)
+    with pytest.raises(ClockError, match=r"dt must be a finite number of seconds >= 0, not "):
+        bus.advance(dt)  # type: ignore[arg-type]
+    assert bus.clock.now() == 0.25
+    bus.advance(0.25)
+    assert bus.clock.now() == 0.5
+    assert bus.servo(1).id == 1
+    assert isinstance(ClockError("x"), SmhwError)
