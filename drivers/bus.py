@@ -37,7 +37,7 @@ from smhw.drivers.errors import (
 from smhw.drivers.fastpath import field_decoder, field_encoder, fields_decoder
 from smhw.drivers.port import DriverPort
 from smhw.drivers.results import BusHealth, GroupRead, ServoHealth, ServoInfo
-from smhw.drivers.url import COMMON_OPTIONS, Option
+from smhw.drivers.url import COMMON_OPTIONS, Option, check_keywords
 from smhw.protocol.fields import ByteOrder, pack_raw, unpack_raw
 from smhw.servos import MODELS, PROTOCOL_FAMILY, Register, ServoModel, UnknownRegisterError, get_model
 from smhw.transport import Transport
@@ -177,11 +177,13 @@ class ServoBus(ABC):
         self.owns_transport = owns_transport
         if baud is not None and int(baud) != transport.baudrate:
             transport.set_baudrate(int(baud))
-        if retries < 0:
-            raise ValueError(f"retries must be >= 0, not {retries}")
-        self.retries = retries
+        given = {"retries": retries} if latency_ms is None else {"retries": retries, "latency_ms": latency_ms}
+        checked = check_keywords(given, COMMON_OPTIONS, type(self).__name__)  # the URL's rules
+        self.retries: int = checked["retries"]
         if latency_ms is None:
             latency_ms = getattr(transport, "latency_ms", None) or DEFAULT_LATENCY_MS
+        else:
+            latency_ms = checked["latency_ms"]
         self.port = DriverPort(transport, latency_ms=float(latency_ms))
         self._lock = threading.RLock()
         self._models: dict[int, ServoModel] = {}

@@ -31,6 +31,7 @@ from smhw.drivers.url import (
     int_option,
     parse_bus_url,
     parse_options,
+    str_option,
 )
 from smhw.servos.model import UnknownModelError
 from smhw.transport import Transport
@@ -46,6 +47,8 @@ class LatencyWarning(UserWarning):
 
 
 def _servo_option(text: str) -> tuple[int, str]:
+    if not isinstance(text, str):
+        raise ValueError(f"{text!r} is not ID:MODEL text (e.g. '1:xl430-w250')")
     sep = ":" if ":" in text else "="
     sid, _, model = text.partition(sep)
     try:
@@ -60,8 +63,8 @@ def _servo_option(text: str) -> tuple[int, str]:
 SIM_OPTIONS: dict[str, Option] = {
     "servo": Option(_servo_option, "a simulated servo, ID:MODEL (repeat for each servo)", repeat=True),
     "return_delay": Option(int_option(0, 254), "Return Delay Time of every servo, 2 µs units"),
-    "faults": Option(str, "fault SPEC of the simulated bus, e.g. drop:0.05,noise:1%"),
-    "seed": Option(int_option(0, 2**63), "seed of the fault generator"),
+    "faults": Option(str_option, "fault SPEC of the simulated bus, e.g. drop:0.05,noise:1%"),
+    "seed": Option(int_option(0, 2**63 - 1), "seed of the fault generator"),
 }
 
 
@@ -81,8 +84,7 @@ def open_bus(target: str | Transport | SimBus, *, driver: str | None = None, **o
             )
         cls = load_driver(url.scheme)
         opts = parse_options(url, cls.options)
-        check_keywords(options, cls.options, f"open_bus({target!r})")
-        opts.update(options)
+        opts.update(check_keywords(options, cls.options, f"open_bus({target!r})"))
         if not url.port:
             raise BusUrlError(f"bus URL {target!r} names no port; write e.g. {url.scheme}:///dev/ttyUSB0")
         return _open_serial(cls, url.port, opts)
@@ -92,8 +94,8 @@ def open_bus(target: str | Transport | SimBus, *, driver: str | None = None, **o
     if driver is None:
         raise BusUrlError("open_bus(transport) needs driver=..., e.g. driver='dynamixel'")
     cls = load_driver(driver)
-    check_keywords(options, cls.options, f"open_bus(driver={driver!r})")
-    return cls(target, **options)  # type: ignore[arg-type]
+    opts = check_keywords(options, cls.options, f"open_bus(driver={driver!r})")
+    return cls(target, **opts)  # type: ignore[arg-type]
 
 
 def _open_serial(cls: type[ServoBus], port: str, opts: dict[str, Any]) -> ServoBus:
@@ -128,8 +130,7 @@ def _open_sim(sim: SimBus, driver: str | None, options: Mapping[str, Any]) -> Se
             f"the simulated servos speak {sim.protocol}, which driver {name!r} serves, not {driver!r}"
         )
     cls = load_driver(name)
-    opts = {**implied, **options}
-    check_keywords(opts, cls.options, "open_bus(<simulated bus>)")
+    opts = check_keywords({**implied, **options}, cls.options, "open_bus(<simulated bus>)")
     return cls(sim.transport(), **opts)
 
 
@@ -139,7 +140,7 @@ def _open_sim_url(url: BusUrl, driver: str | None, options: Mapping[str, Any]) -
 
     spec = {**DynamixelBus.options, **SIM_OPTIONS}  # every option a sim URL may carry
     opts = parse_options(url, spec)
-    opts.update(options)
+    opts.update(check_keywords(options, spec, f"open_bus({url.text!r})"))
     items: list[tuple[int, str]] = opts.pop("servo", [])
     if url.port:
         stray = sorted({k for k in opts if k in SIM_OPTIONS or k == "baud"} | ({"servo"} if items else set()))

@@ -14,6 +14,8 @@ is a :class:`~smhw.drivers.errors.BusUrlError` that lists what is allowed.
 
 from __future__ import annotations
 
+import numbers
+import operator
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -26,17 +28,27 @@ from smhw.drivers.errors import BusUrlError
 class Option:
     """One URL/keyword option of a driver: how to parse its text and what it means."""
 
-    parse: Callable[[str], Any]
+    parse: Callable[[Any], Any]
+    """Text (from a URL) or a Python value (a keyword) to the typed value; ValueError says what
+    is allowed. One definition for both, so a keyword gets the URL's checks."""
     help: str
     repeat: bool = False  # may be given several times; the value is then a list
 
 
-def int_option(lo: int, hi: int) -> Callable[[str], int]:
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise ValueError(f"{text!r} is not an integer") from None
+def int_option(lo: int, hi: int) -> Callable[[Any], int]:
+    """A whole number in ``lo..hi``, from URL text or a Python keyword's value (an int or an
+    integral numpy type; a float or a bool is refused, not truncated)."""
+
+    def parse(text: Any) -> int:
+        if isinstance(text, str):
+            try:
+                value = int(text)
+            except ValueError:
+                raise ValueError(f"{text!r} is not an integer") from None
+        else:
+            if isinstance(text, bool) or not hasattr(type(text), "__index__"):
+                raise ValueError(f"{text!r} is not an integer")
+            value = operator.index(text)
         if not lo <= value <= hi:
             raise ValueError(f"{value} is outside {lo}..{hi}")
         return value
@@ -44,26 +56,37 @@ def int_option(lo: int, hi: int) -> Callable[[str], int]:
     return parse
 
 
-def float_option(lo: float, hi: float) -> Callable[[str], float]:
-    def parse(text: str) -> float:
+def float_option(lo: float, hi: float) -> Callable[[Any], float]:
+    """A number in ``lo..hi`` (so finite), from URL text or a Python keyword's value."""
+
+    def parse(text: Any) -> float:
+        if isinstance(text, bool) or not isinstance(text, str | numbers.Real):
+            raise ValueError(f"{text!r} is not a number")
         try:
             value = float(text)
         except ValueError:
             raise ValueError(f"{text!r} is not a number") from None
         if not lo <= value <= hi:
-            raise ValueError(f"{value} is outside {lo}..{hi}")
+            raise ValueError(f"{value} is outside {lo:g}..{hi:g}")
         return value
 
     return parse
 
 
-def choice_option(*choices: str) -> Callable[[str], str]:
-    def parse(text: str) -> str:
+def choice_option(*choices: str) -> Callable[[Any], str]:
+    def parse(text: Any) -> str:
         if text not in choices:
             raise ValueError(f"{text!r} is not one of {', '.join(choices)}")
-        return text
+        return str(text)
 
     return parse
+
+
+def str_option(text: Any) -> str:
+    """Any text (a keyword's value must be a str too)."""
+    if not isinstance(text, str):
+        raise ValueError(f"{text!r} is not text")
+    return text
 
 
 BAUD_RANGE = (300, 10_000_000)
@@ -130,8 +153,20 @@ def parse_options(url: BusUrl, spec: Mapping[str, Option]) -> dict[str, Any]:
     return out
 
 
-def check_keywords(given: Mapping[str, Any], spec: Mapping[str, Option], where: str) -> None:
-    """Reject keyword options the driver does not know (the Python-API twin of parse_options)."""
+def check_keywords(given: Mapping[str, Any], spec: Mapping[str, Option], where: str) -> dict[str, Any]:
+    """Keyword options checked as :func:`parse_options` checks a URL's (the Python-API twin):
+    unknown keys and bad values are a BusUrlError naming the option. Returns the typed values."""
     unknown: Sequence[str] = sorted(set(given) - set(spec))
     if unknown:
         raise BusUrlError(f"{where}: unknown option {unknown[0]!r}; allowed: {', '.join(sorted(spec))}")
+    out: dict[str, Any] = {}
+    for key, value in given.items():
+        option = spec[key]
+        try:
+            if option.repeat and isinstance(value, list | tuple):
+                out[key] = [option.parse(v) for v in value]
+            else:
+                out[key] = option.parse(value)
+        except ValueError as exc:
+            raise BusUrlError(f"{where}: option {key}: {exc} ({option.help})") from None
+    return out

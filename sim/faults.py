@@ -20,6 +20,7 @@ exactly where they say.
 
 from __future__ import annotations
 
+import operator
 import random
 import re
 from collections.abc import Iterable, Mapping
@@ -70,6 +71,10 @@ class FaultPlan:
 
     def __init__(self, faults: Iterable[Fault] = (), seed: int = 0) -> None:
         self.faults = tuple(faults)
+        try:
+            seed = operator.index(seed)  # an int or an integral numpy type
+        except TypeError:
+            raise ConfigError(f"{seed!r} is not an integer", key="seed") from None
         self.rng = random.Random(seed)
         self._once: list[tuple[str, int | None, float]] = []
         self._reply = [f for f in self.faults if f.kind in REPLY_KINDS]

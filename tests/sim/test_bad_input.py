@@ -21,3 +21,15 @@ def test_advance_refuses_a_bad_dt_and_leaves_the_bus_usable(dt: object) -> None:
     assert bus.clock.now() == 0.5
     assert bus.servo(1).id == 1
     assert isinstance(ClockError("x"), SmhwError)
+
+
+def test_a_numpy_seed_is_a_seed_and_a_float_is_refused() -> None:
+    import numpy as np
+
+    from smhw.errors import ConfigError
+
+    a = sim_bus({1: "xl430-w250"}, faults="drop:0.5", seed=np.int64(2))
+    b = sim_bus({1: "xl430-w250"}, faults="drop:0.5", seed=2)
+    assert a.faults.rng.random() == b.faults.rng.random()
+    with pytest.raises(ConfigError, match=r"^seed: 2.5 is not an integer"):
+        sim_bus({1: "xl430-w250"}, seed=2.5)  # type: ignore[arg-type]
