@@ -5,8 +5,12 @@ from __future__ import annotations
 import argparse
 import sys
 import threading
+from typing import TYPE_CHECKING
 
 from smhw.errors import ConfigError
+
+if TYPE_CHECKING:
+    from smhw.sim.bus import SimBus
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -33,6 +37,20 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="a servo, e.g. 1=xl430-w250 (repeat for more)",
     )
     serve.add_argument("--config", metavar="FILE", help="a TOML bus description (docs/sim.md)")
+    serve.add_argument(
+        "--puppet",
+        metavar="CONFIG",
+        help="serve a bus of a puppet config (a file or a bundled name) with its servos as "
+        "smhw play --bus sim builds them: calibration applied, at the rest pose",
+    )
+    serve.add_argument(
+        "--bus", metavar="NAME", help="with --puppet: which of its buses (needed if it has more than one)"
+    )
+    serve.add_argument(
+        "--calibration",
+        metavar="FILE",
+        help="with --puppet: calibration file (default: the puppet's, if it exists), as for smhw play",
+    )
     serve.add_argument(
         "--baud", type=int, metavar="BPS", help="bus baud rate (default: the servos' factory rate)"
     )
@@ -65,8 +83,16 @@ def run_serve(args: argparse.Namespace) -> int:
         raise ConfigError(
             f"must be 0 (normal scheduling) or 1..{PRIORITY_MAX}, not {args.priority}", key="--priority"
         )
-    spec = spec_from_args(args.servo, args.config, args.baud, args.faults, args.seed)
-    bus = build_bus(spec, clock=MonotonicClock())
+    if args.puppet is not None:
+        bus, about = puppet_bus(args)
+        faults_text = args.faults
+    else:
+        for flag, value in (("--bus", args.bus), ("--calibration", args.calibration)):
+            if value is not None:
+                raise ConfigError("needs --puppet CONFIG (it names a puppet's bus or calibration)", key=flag)
+        spec = spec_from_args(args.servo, args.config, args.baud, args.faults, args.seed)
+        bus = build_bus(spec, clock=MonotonicClock())
+        about, faults_text = "", spec.faults
     server = PtyServer(bus)
     scheduling = RealtimeScheduling(args.priority)
     try:
@@ -76,9 +102,22 @@ def run_serve(args: argparse.Namespace) -> int:
         print(server.path, flush=True)
         if not args.quiet:
             servos = ", ".join(f"{s.id}={s.model.name}" for s in bus.servos)
-            faults = f", faults {spec.faults}" if spec.faults else ""
+            faults = f", faults {faults_text}" if faults_text else ""
             where = f"{int(bus.baudrate)} bps on {server.path}"
-            print(f"smhw sim: serving {servos} at {where}{faults}; Ctrl-C stops", file=sys.stderr, flush=True)
+            print(
+                f"smhw sim: serving {about}{servos} at {where}{faults}; Ctrl-C stops",
+                file=sys.stderr,
+                flush=True,
+            )
+            if args.puppet is not None:
+                url = bus_url(bus, server.path)
+                cal = f" --calibration {args.calibration}" if args.calibration else ""
+                print(
+                    f"smhw sim: play on it with: smhw play SHOW --config {args.puppet}{cal} "
+                    f"--bus {bus.name}={url}",
+                    file=sys.stderr,
+                    flush=True,
+                )
         server.serve_until_signalled()
     finally:
         scheduling.end()
@@ -91,6 +130,54 @@ def run_serve(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
     return 0
+
+
+def puppet_bus(args: argparse.Namespace) -> tuple[SimBus, str]:
+    """The bus ``--puppet``/``--bus`` name, on a monotonic clock, and how the summary names it.
+
+    The servos are the ones ``smhw play --bus sim`` plays on (:func:`smhw.runtime.simulated_buses`:
+    the calibration's EEPROM, the body's rest pose inside the calibrated range), moved onto a
+    real-time bus: one builder for both, so what plays on ``--bus sim`` plays on the pty."""
+    from smhw.runtime.buses import simulated_buses
+    from smhw.runtime.config import load_puppet
+    from smhw.sim.bus import SimBus
+    from smhw.sim.clock import MonotonicClock
+
+    for flag, value in (("--servo", args.servo), ("--config", args.config), ("--baud", args.baud)):
+        if value:
+            raise ConfigError(
+                "not with --puppet: the puppet config says which servos are on the bus and its baud rate",
+                key=flag,
+            )
+    puppet = load_puppet(args.puppet, calibration=args.calibration)
+    names = list(puppet.buses)
+    if args.bus is None and len(names) > 1:
+        raise ConfigError(
+            f"{puppet.name} has {len(names)} buses ({', '.join(names)}); choose one with --bus NAME "
+            "(one smhw sim serve per bus)",
+            key="--bus",
+        )
+    name = args.bus if args.bus is not None else names[0]
+    if name not in puppet.buses:
+        raise ConfigError(f"{puppet.name} has no bus {name!r}; its buses are {', '.join(names)}", key="--bus")
+    faults = {name: args.faults} if args.faults else None
+    virtual = simulated_buses(puppet, faults=faults, seed=args.seed or 0)[name]
+    bus = SimBus(
+        virtual.servos, baudrate=virtual.baudrate, faults=virtual.faults, clock=MonotonicClock(), name=name
+    )
+    source = puppet.calibration_source
+    calibrated = {"config": "calibration in the config", "default": "uncalibrated"}.get(
+        source, f"calibration {source}"
+    )
+    return bus, f"{puppet.name} bus {name!r} ({calibrated}): "
+
+
+def bus_url(bus: SimBus, path: str) -> str:
+    """The URL a client opens ``path`` with to talk to ``bus``'s servos."""
+    from smhw.servos import PROTOCOL_FAMILY
+
+    protocol = bus.servos[0].model.protocol
+    return f"{PROTOCOL_FAMILY[protocol]}://{path}" + ("?protocol=1" if protocol == "dxl1" else "")
 
 
 def run_models(args: argparse.Namespace) -> int:

@@ -82,6 +82,13 @@ class _SimFile(Table):
 def load_config(path: str | Path) -> BusSpec:
     """Read and check a sim config file."""
     f = load(path)
+    if "servo" not in f.data and ("servos" in f.data or "buses" in f.data):
+        key = "servos" if "servos" in f.data else "buses"
+        raise f.error(
+            (key,),
+            "this is a puppet config, not a simulated bus: serve one of its buses with "
+            f"smhw sim serve --puppet {f.path} [--bus NAME] (docs/sim.md)",
+        )
     data = f.validate(_SimFile)
     try:
         parse_spec(data.faults, where="faults")
