@@ -49,7 +49,7 @@ COMMAND_MODULES: tuple[str, ...] = tuple(dict.fromkeys(COMMANDS.values()))
 def build_parser(command: str | None = None, *, commands: bool = True) -> argparse.ArgumentParser:
     """The parser with every command, only the module of ``command`` when it is known, or none
     (``commands=False``, for ``smhw --version``)."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="smhw",
         description="Drive servo puppets (Dynamixel, Feetech) with a human-like sensory-motor model.",
     )
@@ -65,6 +65,21 @@ def build_parser(command: str | None = None, *, commands: bool = True) -> argpar
 def _command_word(argv: Sequence[str]) -> str | None:
     """The subcommand named on the command line (the first word that is not an option)."""
     return next((a for a in argv if not a.startswith("-")), None)
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser that reports arguments it does not know itself, with its own usage:
+    argparse hands a subcommand's leftovers up to the top-level parser, whose usage
+    (``smhw [-h] [--version] COMMAND ...``) says nothing about the subcommand's options.
+    Subcommand parsers are of the same class (``add_subparsers`` makes them so)."""
+
+    def parse_known_args(  # type: ignore[override]
+        self, args: Sequence[str] | None = None, namespace: argparse.Namespace | None = None
+    ) -> tuple[argparse.Namespace, list[str]]:
+        parsed, extra = super().parse_known_args(args, namespace)
+        if extra:
+            self.error(f"unrecognized arguments: {' '.join(extra)}")
+        return parsed, extra
 
 
 def main(argv: Sequence[str] | None = None) -> int:
