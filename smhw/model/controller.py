@@ -43,7 +43,7 @@ from smhw.model.layout import (
     pack_body,
 )
 from smhw.model.rotations import quat_matrix
-from smhw.model.targets import Target, TargetError, check_target
+from smhw.model.targets import Target, TargetError, angle_problem, check_target
 
 F64 = NDArray[np.float64]
 Pose = Mapping[str, Mapping[str, float] | ArrayLike]
@@ -142,7 +142,8 @@ class Controller:
     def reset(self, t: float = 0.0, pose: Pose | None = None) -> None:
         """Start again at time ``t`` from ``pose`` (default: the rest pose), with no targets.
 
-        A pose outside a joint's limits (a measured pose may be) is clamped into them.
+        A pose angle outside its joint's limits is refused, as a target's angles are (a pose in
+        degrees by mistake would otherwise start the chain at a limit without a word).
         """
         if not math.isfinite(t):
             raise ModelError(f"start time must be finite (got {t})")
@@ -150,7 +151,11 @@ class Controller:
         for name, angles in (pose or {}).items():
             chain = self._chain(name)
             sl = self._slices[name]
-            q[sl] = np.clip(self._vector(chain, angles, q[sl], "pose"), chain.lower, chain.upper)
+            q[sl] = self._vector(chain, angles, q[sl], "pose")
+            for joint, value in zip(chain.joints, q[sl].tolist(), strict=True):
+                problem = angle_problem(joint, value)
+                if problem:
+                    raise ModelError(f"pose: {name}.{joint.name}: {problem}")
         self.q[:] = q
         self.y[:] = q
         self.v[:] = 0.0

@@ -15,6 +15,7 @@ as ``file:line: target[i].field: message``; :func:`dumps_targets` writes one bac
 from __future__ import annotations
 
 import math
+import numbers
 import re
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -27,7 +28,7 @@ from pydantic import Field, field_validator, model_validator
 
 from smhw.errors import ConfigError
 from smhw.fileio import atomic_write_text
-from smhw.model.chains import Body
+from smhw.model.chains import Body, Joint
 from smhw.model.rotations import matrix_quat, rpy_matrix
 from smhw.tomlconf import INTEGER, KeyPath, Table, TomlFile, load, loads
 
@@ -67,30 +68,59 @@ class Target:
     """Line in the target file it came from, for messages (None if built in code)."""
 
     def __post_init__(self) -> None:
+        # the one place numbers come in from code: numpy scalars and arrays become floats and
+        # tuples here, so every later check and the file writer see plain Python numbers
+        for name in ("t", "tau", "K", "hold", "accuracy"):
+            object.__setattr__(self, name, _plain(getattr(self, name)))
+        for name in ("position", "orientation"):
+            value = getattr(self, name)
+            if isinstance(value, np.ndarray | list | tuple):
+                object.__setattr__(
+                    self, name, tuple(_plain(v) for v in np.asarray(value, dtype=object).ravel())
+                )
         if self.angles is not None and not isinstance(self.angles, MappingProxyType):
-            object.__setattr__(self, "angles", MappingProxyType(dict(self.angles)))
+            angles = {k: _plain(v) for k, v in dict(self.angles).items()}
+            object.__setattr__(self, "angles", MappingProxyType(angles))
+
+
+def _plain(value: object) -> object:
+    """A real number (numpy's too, not a bool) as a float; anything else as it is, for the checks."""
+    if isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_):
+        return float(value)
+    return value
+
+
+def _is_number(value: object) -> bool:
+    return isinstance(value, float) and math.isfinite(value)
 
 
 class TargetError(ConfigError):
     """A target is invalid for the body it is meant for."""
 
 
-def target_problems(body: Body, target: Target) -> list[tuple[str, str]]:
-    """Every problem with ``target`` as (field, message); empty if it is valid for ``body``."""
+def value_problems(target: Target) -> list[tuple[str, str]]:
+    """Problems with ``target``'s own values, whatever the body (the rules of docs/targets.md:
+    what :func:`load_targets` refuses, :meth:`Controller.add` and :func:`dumps_targets` refuse too)."""
     out: list[tuple[str, str]] = []
 
-    def finite(name: str, values: Iterable[float]) -> bool:
+    def finite(name: str, values: Iterable[object]) -> bool:
         vals = list(values)
-        if not all(isinstance(v, int | float) and math.isfinite(v) for v in vals):
+        if not all(_is_number(v) for v in vals):
             out.append((name, f"must be finite numbers (got {vals!r})"))
             return False
         return True
 
-    if target.chain not in body.chain_names:
-        out.append(("chain", f"unknown chain {target.chain!r}; this body has {', '.join(body.chain_names)}"))
-        return out
-    chain = body.chain(target.chain)
-    finite("t", [target.t])
+    def vector(name: str, value: object, n: int, what: str) -> bool:
+        if not isinstance(value, tuple) or len(value) != n:
+            got = f"{len(value)} values" if isinstance(value, tuple) else repr(value)
+            out.append((name, f"needs {n} numbers {what} (got {got})"))
+            return False
+        return finite(name, value)
+
+    if not isinstance(target.chain, str):
+        out.append(("chain", f"must be a chain name (got {target.chain!r})"))
+    if finite("t", [target.t]) and target.t < 0:
+        out.append(("t", f"must be >= 0 s: t counts from the start of the run (got {target.t:g})"))
     if finite("tau", [target.tau]) and target.tau <= 0:
         out.append(("tau", f"must be > 0 s^2 (got {target.tau})"))
     if finite("K", [target.K]) and target.K <= 0:
@@ -109,21 +139,43 @@ def target_problems(body: Body, target: Target) -> list[tuple[str, str]]:
     if target.position is None and target.orientation is None and not target.angles:
         out.append(("position", "a target needs at least one of position, orientation, angles"))
     if target.position is not None:
-        if len(target.position) != 3:
-            out.append(("position", f"needs 3 numbers [x, y, z] in m (got {len(target.position)})"))
-        else:
-            finite("position", target.position)
-        if not chain.cartesian:
-            out.append(("position", f"chain {chain.name!r} has no end point: give it angles"))
-    if target.orientation is not None:
-        if not chain.cartesian:
-            out.append(("orientation", f"chain {chain.name!r} has no end frame: give it angles"))
-        if len(target.orientation) != 4:
-            out.append(("orientation", "needs a quaternion (w, x, y, z)"))
-        elif finite("orientation", target.orientation) and not (
-            0.99 < math.sqrt(sum(v * v for v in target.orientation)) < 1.01
-        ):
-            out.append(("orientation", "quaternion must have unit length"))
+        vector("position", target.position, 3, "[x, y, z] in m")
+    quat = target.orientation
+    if quat is not None and vector("orientation", quat, 4, "(w, x, y, z): a unit quaternion"):
+        norm = math.sqrt(sum(v * v for v in quat))
+        if not 0.99 < norm < 1.01:
+            out.append(("orientation", f"quaternion must have unit length (got length {norm:.4g})"))
+    if target.angles:
+        for name, value in target.angles.items():
+            finite(f"angles.{name}", [value])
+    return out
+
+
+def angle_problem(joint: Joint, value: float) -> str | None:
+    """Why ``value`` (rad) cannot be ``joint``'s angle (outside its limits), with a hint when it
+    reads as degrees; None if it can."""
+    if joint.lower <= value <= joint.upper:
+        return None
+    message = f"{value:g} rad is outside the joint's limits [{joint.lower:.4g}, {joint.upper:.4g}] rad"
+    deg = math.radians(value)
+    if abs(value) > 2 * math.pi or joint.lower <= deg <= joint.upper:
+        message += f" (angles are in rad: {value:g} deg would be {deg:.4g} rad)"
+    return message
+
+
+def target_problems(body: Body, target: Target) -> list[tuple[str, str]]:
+    """Every problem with ``target`` as (field, message); empty if it is valid for ``body``."""
+    out = value_problems(target)
+    if target.chain not in body.chain_names:
+        out.insert(
+            0, ("chain", f"unknown chain {target.chain!r}; this body has {', '.join(body.chain_names)}")
+        )
+        return out
+    chain = body.chain(target.chain)
+    if target.position is not None and not chain.cartesian:
+        out.append(("position", f"chain {chain.name!r} has no end point: give it angles"))
+    if target.orientation is not None and not chain.cartesian:
+        out.append(("orientation", f"chain {chain.name!r} has no end frame: give it angles"))
     if target.angles:
         names = set(chain.joint_names)
         for name, value in target.angles.items():
@@ -134,15 +186,10 @@ def target_problems(body: Body, target: Target) -> list[tuple[str, str]]:
                         f"unknown joint of {chain.name!r}; it has {', '.join(chain.joint_names)}",
                     )
                 )
-            elif finite(f"angles.{name}", [value]):
-                j = chain.joints[chain.joint_index(name)]
-                if not j.lower <= value <= j.upper:
-                    out.append(
-                        (
-                            f"angles.{name}",
-                            f"{value} rad is outside the joint's limits [{j.lower:.4g}, {j.upper:.4g}]",
-                        )
-                    )
+            elif _is_number(value):
+                problem = angle_problem(chain.joints[chain.joint_index(name)], value)
+                if problem:
+                    out.append((f"angles.{name}", problem))
     return out
 
 
@@ -287,8 +334,6 @@ def parse_targets(file: TomlFile, body: Body) -> list[Target]:
             line=headers[i] if len(headers) == len(doc.target) else file.line_of(where),
         )
         problems = target_problems(body, tg)
-        if e.t < 0:  # a file's clock starts with the run: an earlier target would be skipped unseen
-            problems.insert(0, ("t", f"must be >= 0 s: t counts from the start of the run (got {e.t:g})"))
         if problems:
             name, message = problems[0]
             key = [*where, *name.split(".")]
@@ -317,7 +362,11 @@ def dumps_targets(targets: Iterable[Target], defaults: Mapping[str, float] | Non
     """The TOML text of a target file holding ``targets`` (fields equal to ``defaults`` are left out)."""
     d = {"tau": DEFAULT_TAU, "K": DEFAULT_K, "hold": 0.0, **(defaults or {})}
     lines = ["version = 1", "", "[defaults]", *(f"{k} = {_num(v)}" for k, v in d.items())]
-    for tg in targets:
+    for i, tg in enumerate(targets):
+        problems = value_problems(tg)
+        if problems:  # never write a file load_targets would refuse
+            name, message = problems[0]
+            raise TargetError(message, line=tg.line, key=f"target[{i}].{name}")
         lines += ["", "[[target]]", f'chain = "{tg.chain}"', f"t = {_num(tg.t)}"]
         if tg.position is not None:
             lines.append("position = [" + ", ".join(_num(v) for v in tg.position) + "]")

@@ -199,9 +199,9 @@ def test_runtime_api(human: Body) -> None:
         ctl.observe("right_leg", [0.0, 0.0])
     with pytest.raises(ModelError, match="finite"):
         ctl.advance(math.nan)
-    # a measured pose out of the limits is clamped into them
-    ctl.reset(0.0, {"right_arm": {"elbow_flex": -0.2}})
-    assert ctl.angle("right_arm", "elbow_flex") == 0.0
+    # a start pose out of the limits is refused, as a target's angles are (not clamped silently)
+    with pytest.raises(ModelError, match=r"right_arm\.elbow_flex: -0\.2 rad is outside"):
+        ctl.reset(0.0, {"right_arm": {"elbow_flex": -0.2}})
 
 
 def test_output_filter_is_smooth_and_lags(human: Body) -> None:
