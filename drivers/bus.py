@@ -20,7 +20,7 @@ import threading
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, ClassVar, Literal, NamedTuple, overload
+from typing import Any, ClassVar, Literal, NamedTuple, SupportsIndex, overload
 
 from smhw.drivers.errors import (
     BusError,
@@ -198,7 +198,7 @@ class ServoBus(ABC):
         self._read_plans: dict[tuple[tuple[str, ...], tuple[int, ...]], _ReadPlan] = {}
         self._bulk_plans: dict[tuple[tuple[int, tuple[str, ...]], ...], _ReadPlan] = {}
         self._write_plans: dict[tuple[str, tuple[int, ...]], _WritePlan] = {}
-        self._checked_ids: set[tuple[int, ...]] = set()
+        self._checked_ids: dict[tuple[int, ...], tuple[int, ...]] = {}  # as given -> checked plain ints
         self.garbled: set[int | None] = set()
         """IDs whose ping replies in the last :meth:`broadcast_ping` could not be framed (None: bytes
         that belonged to no ID). Two servos sharing an ID garble each other's replies."""
@@ -324,7 +324,7 @@ class ServoBus(ABC):
     def ping(self, servo: int) -> ServoInfo:
         """Ask ``servo`` who it is (model number and firmware); remembers its model."""
         with self._lock:
-            self._check_id(servo)
+            servo = self._check_id(servo)
             model_number, firmware, minor, _ = self._transact(
                 servo, "PING", None, lambda: self._xfer_ping(servo)
             )
@@ -357,6 +357,7 @@ class ServoBus(ABC):
 
     def model(self, servo: int) -> ServoModel:
         """The model of ``servo``, pinging it the first time."""
+        servo = self._check_id(servo)
         model = self._models.get(servo)
         if model is not None:
             return model
@@ -378,14 +379,26 @@ class ServoBus(ABC):
                 servo=servo, model=model.name, name=name, known=model.registers
             ) from None
 
-    def _check_id(self, servo: int) -> None:
-        if not isinstance(servo, int) or not 0 <= servo <= self.max_id:
-            raise BusError(f"servo ID {servo!r} is outside 0..{self.max_id}", servo=None)
+    def _check_id(self, servo: object) -> int:
+        """``servo`` as a plain int ID of this protocol: the one ID check of every call. An int or
+        an integral numpy type (``operator.index``) is an ID; a float or a bool is not."""
+        if type(servo) is int:
+            sid = servo
+        elif isinstance(servo, SupportsIndex) and not isinstance(servo, bool):
+            sid = operator.index(servo)
+        else:
+            raise BusError(
+                f"servo ID {servo!r} is not a whole number; IDs are integers 0..{self.max_id}", servo=None
+            )
+        if not 0 <= sid <= self.max_id:
+            raise BusError(f"servo ID {sid} is outside 0..{self.max_id}", servo=None)
+        return sid
 
     # == single reads and writes ==================================================================
     def read(self, servo: int, register: str) -> int:
         """The value of one register (raw units, signed per the servo's convention)."""
         with self._lock:
+            servo = self._check_id(servo)
             model = self.model(servo)
             reg = self._register(servo, model, register)
             data = self._transact(
@@ -410,6 +423,7 @@ class ServoBus(ABC):
         written while torque is off.
         """
         with self._lock:
+            servo = self._check_id(servo)
             model = self.model(servo)
             reg = self._register(servo, model, register)
             value = self._as_int(servo, register, value)
@@ -439,6 +453,7 @@ class ServoBus(ABC):
         """Write a register given in SI units (rounded to the nearest raw value)."""
         from smhw.drivers.units import from_si
 
+        servo = self._check_id(servo)
         self.write(servo, register, from_si(self.model(servo), register, value, servo))
 
     # == group reads and writes ===================================================================
@@ -587,15 +602,15 @@ class ServoBus(ABC):
             if not self._models:
                 raise BusError("no servos identified yet: pass the servo IDs, or ping()/scan() first")
             return tuple(sorted(self._models))
-        ids = tuple(servos)
-        if ids in self._checked_ids:
-            return ids
-        for servo in ids:
-            self._check_id(servo)
+        given = tuple(servos)
+        checked = self._checked_ids.get(given)
+        if checked is not None:
+            return checked
+        ids = tuple(map(self._check_id, given))
         if len(set(ids)) != len(ids):
             raise BusError(f"servo IDs repeated in {list(ids)}")
         if len(self._checked_ids) < 256:  # the few ID lists a control loop uses, not every one
-            self._checked_ids.add(ids)
+            self._checked_ids[given] = ids
         return ids
 
     def _plan_read(
@@ -648,6 +663,7 @@ class ServoBus(ABC):
         )
 
     def _plan_write(self, register: str, ids: tuple[int, ...]) -> _WritePlan:
+        ids = tuple(map(self._check_id, ids))
         plan = []
         for servo in ids:
             model = self.model(servo)
@@ -805,7 +821,7 @@ class ServoBus(ABC):
     def reboot(self, servo: int) -> None:
         """Restart ``servo`` (clears a hardware-error shutdown); waits until it answers again."""
         with self._lock:
-            self._check_id(servo)
+            servo = self._check_id(servo)
             self._transact(servo, "REBOOT", None, lambda: self._fail_free_status(self._xfer_reboot(servo)))
             self._torque[servo] = False
             self._forget_servo_state(servo)
@@ -840,7 +856,7 @@ class ServoBus(ABC):
         replies, the usual case on real hardware) or answer one after the other (two valid ones).
         """
         with self._lock:
-            self._check_id(servo)
+            servo = self._check_id(servo)
             self.port.clearPort()
             reply_len = self._send_ping(servo)
             self.port.expect(4 * reply_len, 4)
@@ -870,7 +886,7 @@ class ServoBus(ABC):
         heard is kept. :attr:`garbled` keeps the damage seen.
         """
         with self._lock:
-            ids = sorted(set(range(self.max_id + 1) if servos is None else servos))
+            ids = sorted(set(range(self.max_id + 1)) if servos is None else set(map(self._check_id, servos)))
             self.garbled = set()
             if not ids:
                 return {}

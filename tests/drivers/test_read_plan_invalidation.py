@@ -7,9 +7,10 @@ import dataclasses
 
 import pytest
 
-from smhw.drivers.errors import BusError
+from smhw.drivers.dynamixel import DynamixelBus
+from smhw.drivers.errors import BusError, BusUrlError
 from smhw.servos import ServoModel, get_model
-from smhw.sim import SimBus
+from smhw.sim import SimBus, sim_bus
 
 from .conftest import SIX, MakeBus
 
@@ -101,5 +102,8 @@ def test_the_batch_decoder_and_one_by_one_agree_when_a_servo_is_missing(make: Ma
 
 
 def test_a_bad_mode_is_refused_when_the_bus_is_made(make: MakeBus) -> None:
-    with pytest.raises(BusError, match="fast_sync_read must be one of auto, on, off, not 'yes'"):
+    # open_bus checks the keyword as the URL option (BusUrlError); the constructor itself too
+    with pytest.raises(BusUrlError, match="option fast_sync_read: 'yes' is not one of auto, on, off"):
         make(dict.fromkeys(SIX, "xl430-w250"), fast_sync_read="yes")
+    with pytest.raises(BusError, match="fast_sync_read must be one of auto, on, off, not 'yes'"):
+        DynamixelBus(sim_bus({1: "xl430-w250"}).transport(), fast_sync_read="yes")
