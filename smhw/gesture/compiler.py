@@ -44,6 +44,8 @@ ways; 6 spanned only 0.87 of it across), few enough to leave the rounding to the
 ARC_POINTS = 3
 MIN_MOVE = 0.05
 """s: the shortest move between two keys (a key's Gaussian needs room)."""
+POINT_AT_MIN = 0.01
+"""m: ``point at`` a place closer to the hand than this has no direction to point in."""
 JUNCTION = 2.0
 """Moves more than this many times longer than their neighbour's get a split key between them."""
 LONG_MOVE = 0.45
@@ -302,6 +304,8 @@ def _expand_step(step: Step, state: HandState, ctx: _Context) -> tuple[list[Key]
     if kind == "pause":
         assert step.duration is not None
         return [], step.duration / ctx.tempo, state
+    if kind == "point" and step.location is not None:
+        return _point_at(step, state, ctx)
     if kind in ("straight", "arc", "zigzag", "wave", "point"):
         assert step.direction is not None
         u_words = space.direction(step.direction.words, ctx.word_side)
@@ -392,6 +396,40 @@ def _expand_step(step: Step, state: HandState, ctx: _Context) -> tuple[list[Key]
             return keys, 2 * step.times * duration, state
         return [Key(duration, duration, new, True, False, ctx.style, ctx.label)], duration, new
     raise step.span.error(f"movement '{kind}' is not implemented")  # pragma: no cover - the parser checks
+
+
+def _point_at(step: Step, state: HandState, ctx: _Context) -> tuple[list[Key], float, HandState]:
+    """``point at PLACE``: a straight move toward the place, the fingers ending pointed at it.
+
+    The place is where ``at PLACE`` would put the palm. The move is the step's size (medium by
+    default) but at most half the way there, so the hand ends pointing at the place from short of
+    it rather than on or past it.
+    """
+    assert step.location is not None
+    goal = ctx.place(step.location)
+    to_goal = goal - state.position
+    dist = float(np.linalg.norm(to_goal))
+    if dist < POINT_AT_MIN:
+        raise step.location.span.error(
+            f"the hand is already at '{_place_words(step.location)}': there is nothing to point at",
+            "point at a place away from the hand (its previous 'at' or 'to'), or use point DIRECTION",
+        )
+    u = to_goal / dist
+    d = min(ctx.space.length(step.size), dist / 2)
+    duration = ctx.time(
+        step.duration if step.duration is not None else isochronous(V.MOVE_TIME, d, ctx.space.medium())
+    )
+    palm, fingers = _orient(state, fingers=u)
+    end = state.copy(position=state.position + u * d, palm=palm, fingers=fingers, at_rest=False)
+    keys = [Key(duration, duration, end, True, False, ctx.style, ctx.label)]
+    if step.times:
+        keys, total = _there_and_back(keys, state, duration, step.times)
+        return keys, total, state
+    return keys, duration, end
+
+
+def _place_words(loc: Location) -> str:
+    return " ".join(w for w in (loc.site, loc.lateral, loc.depth) if w)
 
 
 def _arc_offsets(u: F64, b: F64, d: float) -> tuple[list[F64], list[float]]:
