@@ -76,6 +76,10 @@ class ChainStatus:
     """Every error above is within the chain's tolerance."""
 
 
+def _no_end_point(chain: str) -> str:
+    return f"chain {chain!r} has no end point (an angle-only chain)"
+
+
 class Controller:
     """All chains of a body, each with its own servo loop (eq. 2.1) and coarticulated targets (eq. 2.2)."""
 
@@ -333,7 +337,7 @@ class Controller:
         """End point of a Cartesian chain (m, body frame) for the filtered output (or the internal state)."""
         c = self._chain(chain)
         if not c.cartesian:
-            raise ModelError(f"chain {chain!r} has no end point")
+            raise ModelError(_no_end_point(chain))
         x, _ = self._end_frame(self.body.index(chain), self.y if output else self.q)
         return x
 
@@ -347,11 +351,16 @@ class Controller:
     def virtual_target(self, chain: str, t: float, kind: str = "position") -> F64:
         """The blended target of eq. 2.2 the chain pursues at time ``t`` (s, from its current step
         on): a position (m), a quaternion (w, x, y, z), or the joint vector of its angle track."""
-        ci = self.body.index(self._chain(chain).name)
+        c = self._chain(chain)
+        ci = self.body.index(c.name)
         try:
             k = KINDS.index(kind)
         except ValueError:
             raise ModelError(f"unknown target kind {kind!r}; use one of {', '.join(KINDS)}") from None
+        if k != ANGLES and not c.cartesian:
+            raise ModelError(_no_end_point(chain) + f": it has no {kind} target (ask for kind='angles')")
+        if not math.isfinite(t):
+            raise ModelError(f"virtual_target: time must be finite (got {t})")
         if self.tracks.dirty:
             self._repack()
         width = (3, 4, self.body.chains[ci].dof)[k]

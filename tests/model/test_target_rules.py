@@ -71,3 +71,13 @@ def test_pose_outside_the_limits_is_refused_with_a_degrees_hint(human: Body) -> 
         ctl.reset(0.0, {"right_arm": {"elbow_flex": -1.0}})
     ok = Controller(human, pose={"right_arm": {"elbow_flex": np.float32(1.0)}})
     assert ok.joint_angles("right_arm")["elbow_flex"] == pytest.approx(1.0, abs=1e-6)
+
+
+def test_virtual_target_refuses_what_it_cannot_answer(human: Body) -> None:
+    ctl = Controller(human)
+    with pytest.raises(ModelError, match=r"'right_hand' has no end point.*kind='angles'"):
+        ctl.virtual_target("right_hand", 0.5)
+    with pytest.raises(ModelError, match="finite"):
+        ctl.virtual_target("right_arm", float("nan"))
+    assert ctl.virtual_target("right_hand", 0.5, "angles").shape == (human.chain("right_hand").dof,)
+    np.testing.assert_allclose(ctl.virtual_target("right_arm", 0.0), ctl.end_point("right_arm"), atol=1e-9)
