@@ -447,14 +447,32 @@ class ServoBus(ABC):
         """A register in SI units (rad, rad/s, A, V, °C, s; see smhw.drivers.units)."""
         from smhw.drivers.units import to_si
 
-        return to_si(self.model(servo), register, self.read(servo, register))
+        servo = self._check_id(servo)
+        model = self.model(servo)
+        return to_si(model, self._register(servo, model, register), self.read(servo, register), servo)
 
     def write_si(self, servo: int, register: str, value: float) -> None:
-        """Write a register given in SI units (rounded to the nearest raw value)."""
+        """Write a register given in SI units (rounded to the nearest raw value). A value outside
+        what the servo accepts is refused in the caller's unit, with the raw values beside it."""
         from smhw.drivers.units import from_si
 
-        servo = self._check_id(servo)
-        self.write(servo, register, from_si(self.model(servo), register, value, servo))
+        with self._lock:
+            servo = self._check_id(servo)
+            model = self.model(servo)
+            reg = self._register(servo, model, register)
+            raw = from_si(model, reg, value, servo)
+            if reg.writable:
+                lo, hi = self._bounds_for(servo, model, reg)
+                if not lo <= raw <= hi:
+                    assert reg.scale is not None  # from_si has checked it
+                    why_lo, why_hi = self._bound_why.get((servo, reg.name), ("the register's range",) * 2)
+                    raise ServoValueError(
+                        f"{value:g} {reg.unit} is outside {lo * reg.scale:g}..{hi * reg.scale:g} {reg.unit} "
+                        f"({raw} is outside {lo}..{hi}: {why_hi if raw > hi else why_lo}); nothing was sent",
+                        servo=servo,
+                        register=reg.name,
+                    )
+            self.write(servo, register, raw)
 
     # == group reads and writes ===================================================================
     @overload

@@ -13,28 +13,40 @@ direction and its range are calibration, not units (smhw.calibration).
 
 from __future__ import annotations
 
+import math
+import numbers
+
 from smhw.drivers.errors import ServoValueError
 from smhw.servos import Register, ServoModel
 
 
-def _scaled(model: ServoModel, register: str | Register) -> Register:
+def _scaled(model: ServoModel, register: str | Register, servo: int | None = None) -> Register:
     reg = model.register(register) if isinstance(register, str) else register
     if reg.scale is None:
-        raise ValueError(
-            f"{model.name}: register {reg.name} has no unit conversion (it is a raw code or flag)"
+        raise ServoValueError(
+            f"has no unit conversion on {model.name} (it is a raw code or flag); read()/write() it raw",
+            servo=servo,
+            register=reg.name,
         )
     return reg
 
 
-def to_si(model: ServoModel, register: str | Register, raw: int) -> float:
+def to_si(model: ServoModel, register: str | Register, raw: int, servo: int | None = None) -> float:
     """``raw`` (signed, as the bus returns it) in the register's SI unit (``Register.unit``)."""
-    return _scaled(model, register).to_si(raw)
+    return _scaled(model, register, servo).to_si(raw)
 
 
 def from_si(model: ServoModel, register: str | Register, value: float, servo: int | None = None) -> int:
-    """The nearest raw value for ``value`` in SI units; ServoValueError if outside the table range."""
-    reg = _scaled(model, register)
+    """The nearest raw value for ``value`` in SI units; ServoValueError (naming ``servo`` and the
+    register) if it is not a finite number or is outside the table range."""
+    reg = _scaled(model, register, servo)
     assert reg.scale is not None
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
+        raise ServoValueError(
+            f"{value!r} is not a finite number of {reg.unit} ({model.name}); nothing was sent",
+            servo=servo,
+            register=reg.name,
+        )
     raw = round(value / reg.scale)
     if (reg.min is not None and raw < reg.min) or (reg.max is not None and raw > reg.max):
         lo = reg.min * reg.scale if reg.min is not None else float("-inf")

@@ -37,7 +37,7 @@ def test_to_si_and_back(model: str, register: str, raw: int, si: float) -> None:
 
 
 def test_codes_have_no_unit_and_ranges_are_checked() -> None:
-    with pytest.raises(ValueError, match="operating_mode has no unit conversion"):
+    with pytest.raises(ValueError, match="register operating_mode: has no unit conversion on xl430-w250"):
         to_si(get_model("xl430-w250"), "operating_mode", 3)
     with pytest.raises(ServoValueError, match=r"register goal_position: 6 rad is outside 0..5.2"):
         from_si(get_model("ax-12a"), "goal_position", 6.0)
