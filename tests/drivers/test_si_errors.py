@@ -37,6 +37,7 @@ def test_an_si_value_outside_the_servos_limits_is_refused_in_the_callers_unit() 
 
 def test_reading_a_register_without_a_unit_in_si_is_an_smhw_error() -> None:
     bus = open_bus("sim://?servo=1:xl430-w250")
-    with pytest.raises(ServoValueError, match=r"^servo 1, register id: has no unit conversion on xl430-w250") as exc:
+    no_unit = r"^servo 1, register id: has no unit conversion on xl430-w250"
+    with pytest.raises(ServoValueError, match=no_unit) as exc:
         bus.read_si(1, "id")
     assert isinstance(exc.value, SmhwError)
