@@ -5,15 +5,21 @@ the speed profile of a point-to-point movement (one bell, its peak/mean ratio an
 explicit window because the model approaches its target asymptotically) and the continuity of
 concatenated movements. The functions work on plain arrays, so they apply equally to model output,
 recordings of real servos or motion capture. Positions may be Cartesian (m) or joint angles (rad).
+Samples ``(t, positions)`` go to :func:`speed`, :func:`speed_profile` and :func:`min_speed_ratios`;
+speeds ``v`` (what :func:`speed` returns) to :func:`movement_window`, :func:`peak_indices` and
+:func:`count_peaks`. A wrong input raises :class:`MotorLawError` saying what was expected.
 """
 
 from __future__ import annotations
 
 import itertools
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from smhw.errors import SmhwError
 
 F64 = NDArray[np.float64]
 
@@ -21,18 +27,50 @@ WINDOW_FRACTION = 0.05
 """The movement window is where speed exceeds this fraction of the movement's peak (issue 4)."""
 
 
+class MotorLawError(SmhwError, ValueError):
+    """An input the metrics cannot measure (wrong shape, too few samples, NaN, a bad parameter)."""
+
+
+def _array(name: str, value: ArrayLike) -> F64:
+    try:
+        out: F64 = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise MotorLawError(f"{name}: needs numbers (got {type(value).__name__})") from None
+    if not np.all(np.isfinite(out)):
+        raise MotorLawError(f"{name}: must be finite (NaN or inf found)")
+    return out
+
+
 def _as_samples(t: ArrayLike, positions: ArrayLike) -> tuple[F64, F64]:
-    tt = np.asarray(t, dtype=float)
-    pp = np.asarray(positions, dtype=float)
+    tt = _array("t", t)
+    pp = _array("positions", positions)
     if pp.ndim == 1:
         pp = pp[:, None]
-    if tt.ndim != 1 or pp.shape[0] != tt.shape[0]:
-        raise ValueError(f"need t of shape (n,) and positions of shape (n, d); got {tt.shape} and {pp.shape}")
+    if tt.ndim != 1 or pp.ndim != 2 or pp.shape[0] != tt.shape[0]:
+        raise MotorLawError(
+            f"need t of shape (n,) and positions of shape (n, d); got {tt.shape} and {pp.shape}"
+        )
     if tt.shape[0] < 3:
-        raise ValueError("need at least 3 samples")
+        raise MotorLawError(f"need at least 3 samples (got {tt.shape[0]})")
     if np.any(np.diff(tt) <= 0):
-        raise ValueError("t must be strictly increasing")
+        raise MotorLawError("t must be strictly increasing")
     return tt, pp
+
+
+def _speeds(v: ArrayLike) -> F64:
+    vv = _array("v", v)
+    if vv.ndim != 1 or vv.size == 0:
+        raise MotorLawError(
+            f"v: needs a non-empty 1-D array of speeds, as speed(t, positions) returns (got shape {vv.shape})"
+        )
+    return vv
+
+
+def _fraction(name: str, value: float, where: str) -> float:
+    if not isinstance(value, numbers.Real) or isinstance(value, bool) or not 0 <= value < 1:
+        got = f"an array of shape {np.shape(value)}" if np.ndim(value) else repr(value)
+        raise MotorLawError(f"{name}: needs a number in [0, 1) (got {got}){where}")
+    return float(value)
 
 
 def speed(t: ArrayLike, positions: ArrayLike) -> F64:
@@ -59,9 +97,17 @@ def movement_window(
     The run is the one containing sample ``around`` (default: the global speed peak), and the peak
     is that run's own maximum, so each movement of a sequence can be windowed separately.
     """
-    vv = np.asarray(v, dtype=float)
-    k = int(np.argmax(vv)) if around is None else int(around)
-    level = fraction * float(vv[k])
+    vv = _speeds(v)
+    level = _fraction(
+        "fraction", fraction, ": movement_window takes speeds v, e.g. speed(t, positions), not (t, positions)"
+    )
+    if around is None:
+        k = int(np.argmax(vv))
+    elif isinstance(around, numbers.Integral) and not isinstance(around, bool) and 0 <= around < vv.size:
+        k = int(around)
+    else:
+        raise MotorLawError(f"around: needs a sample index in 0..{vv.size - 1} (got {around!r})")
+    level *= float(vv[k])
     first = k
     while first > 0 and vv[first - 1] > level:
         first -= 1
@@ -105,7 +151,7 @@ def speed_profile(
     v = speed(tt, pp)
     first, last = movement_window(v, fraction, around)
     if last - first < 2:
-        raise ValueError("movement window has fewer than 3 samples: sample faster or check the movement")
+        raise MotorLawError("movement window has fewer than 3 samples: sample faster or check the movement")
     k = first + int(np.argmax(v[first : last + 1]))
     duration = float(tt[last] - tt[first])
     seg = pp[first : last + 1]
@@ -133,7 +179,10 @@ def speed_profile(
 
 def peak_indices(v: ArrayLike, prominence: float = 0.05) -> list[int]:
     """Sample indices of the speed peaks, ignoring ripples smaller than ``prominence`` x max(v)."""
-    vv = np.asarray(v, dtype=float)
+    vv = _array("v", v)
+    if vv.ndim != 1:
+        raise MotorLawError(f"v: needs a 1-D array of speeds (got shape {vv.shape})")
+    _fraction("prominence", prominence, "")
     floor = prominence * float(np.max(vv)) if vv.size else 0.0
     out: list[int] = []
     valley = float(vv[0]) if vv.size else 0.0

@@ -51,3 +51,27 @@ def test_bad_samples() -> None:
         motorlaws.speed([0, 1, 1], [0, 1, 2])
     with pytest.raises(ValueError, match="shape"):
         motorlaws.speed([0, 1, 2], np.zeros((2, 3)))
+
+
+def test_bad_inputs_get_clear_errors() -> None:
+    t, x = polynomial_reach("jerk", 201)
+    v = motorlaws.speed(t, x)
+    assert motorlaws.movement_window(v) == motorlaws.movement_window(
+        list(v), np.float64(0.05), np.int64(int(np.argmax(v)))
+    )
+    cases = [
+        (lambda: motorlaws.movement_window([]), "non-empty 1-D array of speeds"),
+        (lambda: motorlaws.movement_window(t, x), r"fraction: .*takes speeds v"),  # (t, positions) by mistake
+        (lambda: motorlaws.movement_window(v, 1.5), r"fraction: needs a number in \[0, 1\)"),
+        (lambda: motorlaws.movement_window(v, around=len(v)), "around: needs a sample index"),
+        (lambda: motorlaws.movement_window([1.0, float("nan")]), "finite"),
+        (lambda: motorlaws.speed(t, np.where(t > 0.5, np.nan, 0.0)), "positions: must be finite"),
+        (lambda: motorlaws.speed([0.0, 1.0], [0.0, 1.0]), "at least 3 samples"),
+        (lambda: motorlaws.speed("abc", [1, 2, 3]), "t: needs numbers"),
+        (lambda: motorlaws.peak_indices(v, prominence=-1), "prominence"),
+    ]
+    for call, words in cases:
+        with pytest.raises(motorlaws.MotorLawError, match=words):
+            call()
+    assert issubclass(motorlaws.MotorLawError, ValueError)  # callers catching ValueError still do
+    assert motorlaws.peak_indices([]) == []
