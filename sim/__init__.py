@@ -19,7 +19,7 @@ from smhw.servos import get_model
 from smhw.sim.bus import SimBus, SimBusError
 from smhw.sim.clock import ClockError, MonotonicClock, VirtualClock
 from smhw.sim.faults import FaultPlan
-from smhw.sim.servo import AXServo, FeetechServo, Refusal, SimServo, XServo, make_servo
+from smhw.sim.servo import AXServo, FeetechServo, Refusal, SimServo, SimSettingError, XServo, make_servo
 from smhw.sim.transport import SimTransport
 
 __all__ = [
@@ -32,6 +32,7 @@ __all__ = [
     "SimBus",
     "SimBusError",
     "SimServo",
+    "SimSettingError",
     "SimTransport",
     "VirtualClock",
     "XServo",
@@ -51,15 +52,23 @@ def sim_bus(
     """A bus of fresh servos ``{id: model name}`` on a virtual clock.
 
     ``baudrate`` (bps) is configured into every servo and used by the host; ``return_delay``
-    (register units, 2 µs) likewise, e.g. 0 as LeRobot configures it.
+    (register units, 2 µs) likewise, e.g. 0 as LeRobot configures it. A value a servo cannot take
+    is a :class:`SimBusError` naming the servo.
     """
+    from smhw.sim.config import check_register
+
     made = []
     for sid, name in servos.items():
         model = get_model(name)
         regs: dict[str, int] = {}
-        if baudrate is not None:
-            regs[model.roles["baud_rate"]] = model.baud_value(baudrate)
-        if return_delay is not None:
-            regs[model.roles["return_delay_time"]] = return_delay
+        try:
+            if baudrate is not None:
+                regs[model.roles["baud_rate"]] = model.baud_value(baudrate)
+            if return_delay is not None:
+                delay = model.roles["return_delay_time"]
+                regs[delay] = check_register(model, delay, return_delay)
+        except (ValueError, TypeError) as exc:  # ConfigError is a ValueError
+            reason = getattr(exc, "reason", str(exc))
+            raise SimBusError(f"servo {sid} ({model.name}): {reason}") from None
         made.append(make_servo(model, sid, registers=regs))
     return SimBus(made, baudrate=baudrate, faults=faults, seed=seed)

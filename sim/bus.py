@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import numbers
 import operator
 from collections import deque
 from collections.abc import Iterable, Iterator, Mapping, Sequence
@@ -53,6 +54,15 @@ BAUD_TOLERANCE = 0.03
 
 class SimBusError(SmhwError):
     """A simulated bus that cannot exist (mixed protocols, duplicate IDs, ...)."""
+
+
+def _host_baud(baudrate: object) -> float:
+    """The host's baud rate as a float, if it is a finite number > 0 (bps); else SimBusError."""
+    if isinstance(baudrate, numbers.Real) and not isinstance(baudrate, bool):
+        bps = float(baudrate)
+        if 0 < bps < math.inf:
+            return bps
+    raise SimBusError(f"baudrate must be a finite number of bps > 0, not {baudrate!r}")
 
 
 class _Burst:
@@ -132,7 +142,7 @@ class SimBus:
             raise SimBusError(f"duplicate servo IDs on one bus: {dupes}")
         self.clock: Clock = clock if clock is not None else VirtualClock()
         self.name = name
-        self._baudrate = float(baudrate if baudrate is not None else self.servos[0].baudrate)
+        self._baudrate = _host_baud(baudrate if baudrate is not None else self.servos[0].baudrate)
         self._byte_time = self._byte_time_at(self._baudrate)
         if isinstance(faults, FaultPlan):
             self.faults = faults
@@ -165,7 +175,7 @@ class SimBus:
 
     def set_baudrate(self, baudrate: float) -> None:
         if baudrate != self._baudrate:
-            self._baudrate = float(baudrate)
+            self._baudrate = _host_baud(baudrate)
             self._byte_time = self._byte_time_at(self._baudrate)
             self._parser.reset()
 
@@ -214,10 +224,14 @@ class SimBus:
         self.sync()
 
     def unplug(self, servo_id: int) -> None:
+        """Pull the servo whose ID is ``servo_id`` off the wire now: it loses power and stays
+        silent until :meth:`plug` (KeyError if the bus has no such servo)."""
         t = self.clock.now()
         self.servo(servo_id).unplug(t)
 
     def plug(self, servo_id: int) -> None:
+        """Put an unplugged servo back on the wire now: it powers up and boots, answering after
+        its boot time with its saved (EEPROM) settings (KeyError if the bus has no such servo)."""
         t = self.clock.now()
         for s in self.servos:
             if s.id == servo_id or (not s.plugged and s.get("id") == servo_id):
@@ -226,7 +240,10 @@ class SimBus:
         raise KeyError(f"no servo with ID {servo_id}")
 
     def brown_out(self, duration: float = 0.1) -> None:
-        """The supply sags now for ``duration`` s: every servo loses power and resets."""
+        """The supply sags now for ``duration`` s (finite, >= 0): every servo loses power and resets."""
+        number = isinstance(duration, numbers.Real) and not isinstance(duration, bool)
+        if not (number and 0 <= duration < math.inf):
+            raise SimBusError(f"brown_out duration must be a finite number of seconds >= 0, not {duration!r}")
         t = self.clock.now()
         self._brown_out(t, duration)
 

@@ -19,10 +19,12 @@ from __future__ import annotations
 
 import enum
 import math
+import numbers
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from smhw.errors import SmhwError
 from smhw.protocol.fields import ByteOrder, pack_raw, unpack_raw
 from smhw.servos import Register, ServoModel
 from smhw.servos.dynamixel_ax import ax_baud_bps
@@ -56,6 +58,26 @@ _exp = math.exp
 
 Live = tuple[Callable[[], int], bool]
 """How a present-state register is computed from the physics, and whether to clamp the value."""
+
+
+SUPPLY_RANGE = (0.0, 30.0)
+"""Supply voltages (V) a simulated servo may be given (0: unpowered)."""
+AMBIENT_RANGE = (-40.0, 125.0)
+"""Ambient temperatures (°C) a simulated servo may be given (electronics' rated range)."""
+
+
+class SimSettingError(SmhwError, ValueError):
+    """A simulated servo or bus given a setting that cannot be (not a number, out of range)."""
+
+
+def _setting(name: str, value: object, allowed: tuple[float, float], unit: str) -> float:
+    """``value`` as a float if it is a finite number within ``allowed``; else SimSettingError."""
+    lo, hi = allowed
+    if isinstance(value, numbers.Real) and not isinstance(value, bool):
+        number = float(value)
+        if lo <= number <= hi:  # (nan fails the comparison)
+            return number
+    raise SimSettingError(f"{name} must be a number within {lo:g}..{hi:g} {unit}, not {value!r}")
 
 
 class Derived:
@@ -246,9 +268,9 @@ class SimServo:
         self.shaft_velocity = 0.0
         self.follower = motion.Follower(self.actual)
         self.output = 0.0
-        self.ambient = ambient
-        self.temperature = ambient
-        self.supply_voltage = model.nominal_voltage if voltage is None else float(voltage)
+        self.ambient = ambient  # (checked by the property)
+        self.temperature = self._ambient
+        self.supply_voltage = model.nominal_voltage if voltage is None else voltage
         self.held = False
         self.plugged = True
         self.t = t
@@ -422,8 +444,8 @@ class SimServo:
     def top_speed(self) -> float:
         """Fastest shaft speed (ticks/s) at the present supply voltage."""
         voltage, speed = self._top_speed_at
-        if voltage != self.supply_voltage:
-            voltage = self.supply_voltage
+        if voltage != self._supply_voltage:
+            voltage = self._supply_voltage
             scale = max(0.0, voltage / self.model.nominal_voltage)
             speed = self.model.max_speed / self.model.position_scale * scale
             self._top_speed_at = (voltage, speed)
@@ -657,12 +679,32 @@ class SimServo:
         self.advance(t)
         self.move_by_hand(present_position - self.present_position, t)
 
+    # -- the world around it ----------------------------------------------------------------
+    @property
+    def supply_voltage(self) -> float:
+        """The supply at the servo's terminals (V): a finite number in 0..30 (0: no supply)."""
+        return self._supply_voltage
+
+    @supply_voltage.setter
+    def supply_voltage(self, volts: float) -> None:
+        self._supply_voltage = _setting("supply_voltage", volts, SUPPLY_RANGE, "V")
+
+    @property
+    def ambient(self) -> float:
+        """The air around the servo (°C), where its temperature settles at rest."""
+        return self._ambient
+
+    @ambient.setter
+    def ambient(self, celsius: float) -> None:
+        self._ambient = _setting("ambient", celsius, AMBIENT_RANGE, "°C")
+
     def hold(self, t: float) -> None:
         """Block the shaft where it is (a hand or an obstacle); the motor strains against it."""
         self.advance(t)
         self.held = True
 
     def release(self, t: float) -> None:
+        """Let go of a shaft :meth:`hold` blocked, at time ``t``: it moves again."""
         self.advance(t)
         self.held = False
 
@@ -725,7 +767,7 @@ class SimServo:
             else:
                 if top < 0.0:
                     voltage, top = self._top_speed_at
-                    if voltage != self.supply_voltage:
+                    if voltage != self._supply_voltage:
                         top = self.top_speed
                     top_floor = 1e-9 if top < 1e-9 else top  # max(top, 1e-9)
                 on_profile = abs(f.pos - actual) < 1e-9
@@ -763,7 +805,7 @@ class SimServo:
                     u = u if u < 1.0 else 1.0
                     output = u if u > -1.0 else -1.0
             # heat (motion.heat) and overload timing
-            steady = self.ambient + _THERMAL_RISE * output * output
+            steady = self._ambient + _THERMAL_RISE * output * output
             temperature = steady + (temperature - steady) * _exp(-dt / _THERMAL_TAU)
             if output >= 0.99 or output <= -0.99:  # abs(output) >= 0.99
                 self._overload_for += dt
@@ -771,7 +813,7 @@ class SimServo:
                 self._overload_for = 0.0
             # errors and protective shutdown
             live = 0
-            if not d.voltage_min <= self.supply_voltage <= d.voltage_max:
+            if not d.voltage_min <= self._supply_voltage <= d.voltage_max:
                 live = self._ERROR_BITS[0]
             if temperature > d.temperature_limit:
                 live |= self._ERROR_BITS[1]
@@ -816,8 +858,8 @@ class SimServo:
             self._derived,
             self.ready_at,
             self.held,
-            self.supply_voltage,
-            self.ambient,
+            self._supply_voltage,
+            self._ambient,
             self.latched,
             self.live,
             self._overload_for,
@@ -952,7 +994,7 @@ class SimServo:
 
     # -- shared helpers for the families --------------------------------------------------------
     def _measured_voltage(self) -> float:
-        return max(0.0, self.supply_voltage - 0.3 * abs(self.output))
+        return max(0.0, self._supply_voltage - 0.3 * abs(self.output))
 
     def _set_goal_to_present(self) -> None:
         self._set_if(self._role("goal_position"), self.present_position)
@@ -1130,10 +1172,10 @@ class XServo(SimServo):
         d = self._derived or self._derive()
         target = (goal - d.homing - self._turns) * d.direction
         kept, voltage, vmax, amax = self._bounds
-        if kept is not d or voltage != self.supply_voltage:
+        if kept is not d or voltage != self._supply_voltage:
             vmax, amax = self._profile_bounds(d, target)
             # (a time-based profile's bounds depend on the distance: never kept)
-            self._bounds = (None if d.drive_mode & 0x04 else d, self.supply_voltage, vmax, amax)
+            self._bounds = (None if d.drive_mode & 0x04 else d, self._supply_voltage, vmax, amax)
         self.follower.plan(target, vmax, amax)
 
     def _profile_bounds(self, d: Derived, target: float) -> tuple[float, float]:
@@ -1142,7 +1184,7 @@ class XServo(SimServo):
         f = self.follower
         pv, pa = d.profile_velocity, d.profile_acceleration
         voltage, speed = self._top_speed_at
-        if voltage != self.supply_voltage:
+        if voltage != self._supply_voltage:
             speed = self.top_speed
         top = speed
         limit = d.velocity_limit

@@ -7,7 +7,8 @@ import math
 import pytest
 
 from smhw.errors import SmhwError
-from smhw.sim import ClockError, sim_bus
+from smhw.servos import get_model
+from smhw.sim import ClockError, SimBus, SimBusError, SimSettingError, make_servo, sim_bus
 
 
 @pytest.mark.parametrize("dt", [math.nan, math.inf, -math.inf, -0.5, "1"])
@@ -33,3 +34,57 @@ def test_a_numpy_seed_is_a_seed_and_a_float_is_refused() -> None:
     assert a.faults.rng.random() == b.faults.rng.random()
     with pytest.raises(ConfigError, match=r"^seed: 2.5 is not an integer"):
         sim_bus({1: "xl430-w250"}, seed=2.5)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("name", "value", "message"),
+    [
+        ("supply_voltage", math.nan, r"supply_voltage must be a number within 0..30 V, not nan"),
+        ("supply_voltage", -5, r"supply_voltage must be a number within 0..30 V, not -5"),
+        ("supply_voltage", "12", r"supply_voltage must be a number within 0..30 V, not '12'"),
+        ("ambient", "hot", r"ambient must be a number within -40..125 °C, not 'hot'"),
+        ("ambient", math.inf, r"ambient must be a number within -40..125 °C, not inf"),
+    ],
+)
+def test_a_servo_setting_that_cannot_be_is_refused_where_it_is_set(
+    name: str, value: object, message: str
+) -> None:
+    bus = sim_bus({1: "xl430-w250"})
+    servo = bus.servo(1)
+    before = getattr(servo, name)
+    with pytest.raises(SimSettingError, match=rf"^{message}$"):
+        setattr(servo, name, value)
+    assert getattr(servo, name) == before
+    bus.advance(0.5)  # still runs
+    setattr(servo, name, 12.0)
+    assert getattr(servo, name) == 12.0
+    if name == "supply_voltage":
+        with pytest.raises(SimSettingError, match=rf"^{message}$"):
+            make_servo(get_model("xl430-w250"), 1, voltage=value)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("baudrate", [math.nan, 0, -9600, math.inf, "1000000"])
+def test_a_host_baud_rate_that_cannot_be_is_refused_by_the_bus(baudrate: object) -> None:
+    with pytest.raises(SimBusError, match=r"^baudrate must be a finite number of bps > 0, not "):
+        SimBus([make_servo(get_model("xl430-w250"), 1)], baudrate=baudrate)  # type: ignore[arg-type]
+    bus = sim_bus({1: "xl430-w250"})
+    with pytest.raises(SimBusError, match=r"^baudrate must be a finite number of bps > 0, not "):
+        bus.set_baudrate(baudrate)  # type: ignore[arg-type]
+    assert bus.baudrate == 57600
+
+
+@pytest.mark.parametrize("duration", [-1, math.nan, math.inf])
+def test_a_brown_out_needs_a_duration(duration: float) -> None:
+    bus = sim_bus({1: "xl430-w250"})
+    with pytest.raises(SimBusError, match=r"^brown_out duration must be a finite number of seconds >= 0, "):
+        bus.brown_out(duration)
+    assert bus.servo(1).plugged
+
+
+def test_sim_bus_settings_a_servo_cannot_take_name_the_servo() -> None:
+    with pytest.raises(SimBusError, match=r"^servo 1 \(xl430-w250\): xl430-w250 does not support 12345 bps"):
+        sim_bus({1: "xl430-w250"}, baudrate=12345)
+    with pytest.raises(
+        SimBusError, match=r"^servo 3 \(sts3215\): sts3215 return_delay_time must be within 0..254, not 300$"
+    ):
+        sim_bus({3: "sts3215"}, return_delay=300)
