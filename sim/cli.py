@@ -174,10 +174,9 @@ def puppet_bus(args: argparse.Namespace) -> tuple[SimBus, str]:
 
 def bus_url(bus: SimBus, path: str) -> str:
     """The URL a client opens ``path`` with to talk to ``bus``'s servos."""
-    from smhw.servos import PROTOCOL_FAMILY
+    from smhw.runtime.config import device_url
 
-    protocol = bus.servos[0].model.protocol
-    return f"{PROTOCOL_FAMILY[protocol]}://{path}" + ("?protocol=1" if protocol == "dxl1" else "")
+    return device_url(bus.name, path, [s.model for s in bus.servos])
 
 
 def run_models(args: argparse.Namespace) -> int:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import re
 import shlex
 import time
 from collections.abc import Mapping, Sequence
@@ -49,7 +50,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=[],
         metavar="sim|URL|NAME=URL",
         help="'sim' for the in-process simulator built from the servo map, or a bus URL per bus "
-        "(in config order, or NAME=URL); default: the urls in the config",
+        "(in config order, or NAME=URL; a bare device path such as /dev/ttyUSB0 takes the driver "
+        "its servos speak); default: the urls in the config",
     )
     p.add_argument("--record", metavar="OUT.csv", help="write one CSV row per cycle")
     p.add_argument("--rate", type=float, metavar="HZ", help="bus cycle rate (default: the config's)")
@@ -110,6 +112,7 @@ def bus_targets(puppet: Puppet, args: Sequence[str], *, partial: bool = False) -
     """The buses ``--bus`` names: None for ``sim``, else bus name -> URL (``partial``: the buses
     that have one; otherwise a bus without a URL is an error)."""
     from smhw.drivers.url import BusUrlError, parse_bus_url
+    from smhw.runtime.config import device_url, url_driver_problem
 
     if [a.lower() for a in args] == ["sim"]:
         return None
@@ -133,10 +136,12 @@ def bus_targets(puppet: Puppet, args: Sequence[str], *, partial: bool = False) -
         else:
             plain.append(text)
     for text in [*plain, *named.values()]:  # a typo is named as such, not as a bus left without a URL
+        if is_device_path(text):
+            continue
         try:
             parse_bus_url(text)
         except BusUrlError as exc:
-            raise ConfigError(str(exc), key="--bus") from None
+            raise ConfigError(f"{exc}; or give the device path alone (/dev/ttyUSB0)", key="--bus") from None
     free = [b for b in puppet.buses if b not in named]
     if len(plain) > len(free):
         if not free:
@@ -155,6 +160,12 @@ def bus_targets(puppet: Puppet, args: Sequence[str], *, partial: bool = False) -
         url = named.get(name) or (plain.pop(0) if name in free and plain else None)
         if url is not None:
             from_args.append(name)
+            servos = [(s.name, s.model) for s in puppet.on_bus(name)]
+            if is_device_path(url):  # as smhw scan and doctor take it: the driver the servos need
+                url = device_url(name, url, [m for _, m in servos])
+            problem = url_driver_problem(name, url, servos)
+            if problem is not None:
+                raise ConfigError(problem, key="--bus")
         url = url or puppet.buses[name].url
         if url is None and partial:
             continue
@@ -168,6 +179,11 @@ def bus_targets(puppet: Puppet, args: Sequence[str], *, partial: bool = False) -
             )
         out[name] = url
     return out
+
+
+def is_device_path(text: str) -> bool:
+    """A serial device given without a URL: ``/dev/ttyUSB0``, ``COM3``."""
+    return "://" not in text and (text.startswith("/") or re.fullmatch(r"(?i)com\d+", text) is not None)
 
 
 def load_show(
@@ -343,6 +359,8 @@ def _run(args: argparse.Namespace, err: Console, out: Console) -> int:
     task = progress.add_task("ramp-in", total=None, t=0.0, overruns=0, faults=0)
     last = [0.0]
     drawing = [True]
+    started = [False]  # the bar appears with the loop's first cycle: a bus that cannot be opened,
+    # a servo that does not answer or a failed start-up check is reported without a bar drawn first
 
     def tick(session: Session, t: float, duration: float) -> None:
         # Drawn from the loop itself, 4 times a second, and only when the cycle left enough time
@@ -354,6 +372,13 @@ def _run(args: argparse.Namespace, err: Console, out: Console) -> int:
             return
         last[0] = now
         wd = session.watchdog
+        if not started[0]:
+            started[0] = True
+            try:
+                progress.start()
+            except OSError:
+                drawing[0] = False
+                return
         if session.phase in ("ramp-out", "done"):
             t = session.show_time  # where the show stopped (a Ctrl-C stops it short), not the ramp's clock
         try:
@@ -370,7 +395,6 @@ def _run(args: argparse.Namespace, err: Console, out: Console) -> int:
         except OSError:  # the terminal is gone (hang-up): the show still ends by its policy
             drawing[0] = False
 
-    progress.start()
     try:
         result = play(
             puppet,
@@ -387,8 +411,9 @@ def _run(args: argparse.Namespace, err: Console, out: Console) -> int:
         err.print(f"smhw play: {exc}", markup=False, highlight=False)
         return EXIT_INTERRUPTED
     finally:
-        with contextlib.suppress(OSError):
-            progress.stop()
+        if started[0]:
+            with contextlib.suppress(OSError):
+                progress.stop()
     with contextlib.suppress(OSError):  # nobody to read it after a hang-up; the exit code stays
         print_summary(result, out)
         if result.policy == "hold" and result.torque_on_at_end and targets is not None:

@@ -28,6 +28,7 @@ bus is opened.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Literal
@@ -261,6 +262,10 @@ def _check_buses(file: TomlFile, spec: PuppetSpec) -> None:
         members = [(name, s) for name, s in spec.servos.items() if s.bus == bus]
         if not members:
             raise file.error(("buses", bus), "no servo is on this bus; remove it or give it servos")
+        if bspec.url is not None:
+            problem = url_driver_problem(bus, bspec.url, [(n, get_model(s.model)) for n, s in members])
+            if problem is not None:
+                raise file.error(("buses", bus, "url"), problem)
         sim_spec = SimBusSpec([SimServoSpec(s.id, get_model(s.model)) for _, s in members], baud=bspec.baud)
 
         def locate(
@@ -280,6 +285,61 @@ def _check_buses(file: TomlFile, spec: PuppetSpec) -> None:
             return file.error(("buses", bus, *[str(k) for k in key]), message)
 
         check_bus(sim_spec, locate)
+
+
+_SPEAKS = {
+    "dxl2": "Dynamixel protocol 2.0",
+    "dxl1": "Dynamixel protocol 1.0",
+    "sts": "Feetech",
+    "scs": "Feetech",
+}
+_URL_FOR = {
+    "dxl2": "a dynamixel:// URL (protocol 2 is its default: no ?protocol=1)",
+    "dxl1": "a dynamixel:// URL with ?protocol=1",
+    "sts": "a feetech:// URL",
+    "scs": "a feetech:// URL",
+}
+
+
+def url_driver_problem(bus: str, url: str, servos: Sequence[tuple[str, ServoModel]]) -> str | None:
+    """Why the built-in driver a bus URL names cannot talk to the bus's servo models, or None.
+
+    Checked before the port is opened, so that a Feetech arm behind ``dynamixel://`` is named as
+    such even when the port does not exist. URLs of other drivers (plugins, ``sim``) are left to
+    the driver's own check once the bus is open (``smhw.runtime.buses``)."""
+    from smhw.drivers.url import BusUrlError, parse_bus_url
+
+    try:
+        parsed = parse_bus_url(url)
+    except BusUrlError:
+        return None  # opening it says what is wrong with the URL
+    if parsed.scheme == "dynamixel":
+        speaks = "dxl1" if dict(parsed.query).get("protocol", "2").strip() == "1" else "dxl2"
+    elif parsed.scheme == "feetech":
+        speaks = "sts"
+    else:
+        return None
+    wrong = [(name, m) for name, m in servos if _SPEAKS[m.protocol] != _SPEAKS[speaks]]
+    if not wrong:
+        return None
+    by_model: dict[str, list[str]] = {}
+    for name, m in wrong:
+        by_model.setdefault(m.name, []).append(name)
+    who = ", ".join(f"{', '.join(names)} ({model})" for model, names in by_model.items())
+    protocol = wrong[0][1].protocol
+    return (
+        f"bus {bus!r}: {who} speak {_SPEAKS[protocol]}, which {url} ({_SPEAKS[speaks]}) cannot talk "
+        f"to; give {_URL_FOR[protocol]}"
+    )
+
+
+def device_url(bus: str, path: str, servos: Sequence[ServoModel]) -> str:
+    """The bus URL of a bare device path (``/dev/ttyUSB0``, ``COM3``) for a bus of these servo
+    models: the driver and protocol their models speak (one family per bus, checked at load)."""
+    from smhw.servos import PROTOCOL_FAMILY
+
+    protocol = servos[0].protocol
+    return f"{PROTOCOL_FAMILY[protocol]}://{path}" + ("?protocol=1" if protocol == "dxl1" else "")
 
 
 def _calibration_source(puppet: str, given: str | Path | None) -> tuple[str, Calibration | None]:
@@ -406,6 +466,8 @@ __all__ = [
     "Servo",
     "ServoSpec",
     "WatchdogSpec",
+    "device_url",
     "joint_limit_image",
     "load_puppet",
+    "url_driver_problem",
 ]
