@@ -38,7 +38,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--record-rate",
         type=float,
         metavar="HZ",
-        help="write a row every k-th tick, k = rate / HZ (default: every tick)",
+        help="write a row every k-th tick, k = rate / HZ, a whole number: HZ must divide the rate "
+        "(default: every tick)",
     )
     p.set_defaults(func=run)
 

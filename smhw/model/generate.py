@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from smhw.errors import ConfigError
-from smhw.model.chains import Body
+from smhw.model.chains import Body, Chain
 from smhw.model.controller import ChainStatus, Controller, UnreachableTargetWarning
 from smhw.model.recording import CsvRecorder, model_columns
 from smhw.model.targets import Target
@@ -97,14 +97,27 @@ def _size(n: float) -> str:
 
 
 def record_every(rate: float, record_rate: float | None) -> int:
-    """Record every k-th tick: k = round(rate / record_rate) (1 when record_rate is None)."""
+    """Record every k-th tick: k = rate / record_rate (1 when record_rate is None), which must be a
+    whole number: a rate that does not divide the control rate is refused, naming the nearest two
+    that do (300 Hz at 1000 Hz would silently have been 333.3 Hz)."""
     if record_rate is None:
         return 1
     if not (math.isfinite(record_rate) and record_rate > 0):
         raise ConfigError(f"must be a positive rate in Hz (got {record_rate})", key="--record-rate")
     if record_rate > rate:
         raise ConfigError(f"{record_rate} Hz is above the control rate {rate} Hz", key="--record-rate")
-    return max(1, round(rate / record_rate))
+    k = rate / record_rate
+    every = round(k)
+    if abs(k - every) > 1e-6 * k:
+        near = " and ".join(
+            f"{rate / n:.6g} Hz (every {n} ticks)" for n in sorted({max(1, math.floor(k)), math.ceil(k)})
+        )
+        raise ConfigError(
+            f"{record_rate:g} Hz does not divide the control rate {rate:g} Hz (a row is written every "
+            f"k-th tick, k a whole number); the nearest rates that do: {near}",
+            key="--record-rate",
+        )
+    return every
 
 
 def generate(
@@ -189,6 +202,7 @@ def _warn_unreached(ctl: Controller, targets: Sequence[Target], ids: Sequence[in
             for n, v, u in (("position", pos, "m"), ("orientation", ori, "rad"), ("angle", ang, "rad"))
             if v is not None
         ]
+        target = targets[ids.index(ident)]
         speed = float(np.max(np.abs(ctl.velocities(chain)), initial=0.0))
         implied = ctl.tracks.movements_end(chain)
         if run_for < implied:
@@ -199,11 +213,47 @@ def _warn_unreached(ctl: Controller, targets: Sequence[Target], ids: Sequence[in
         elif speed > STILL:
             why = f"the chain is still moving at the end ({speed:.3g} rad/s): run longer (--duration)"
         else:
-            why = "the chain came to rest short of it: it is out of reach or blocked by a joint limit"
+            pins = ""
+            if target.position is not None or target.orientation is not None:
+                pins = _pinned(ctl.body.chain(chain), targets, ident, ids)
+            why = "the chain came to rest short of it: " + (
+                f"{pins}; if not, it is out of reach or blocked by a joint limit"
+                if pins
+                else "it is out of reach or blocked by a joint limit"
+            )
         warnings.warn(
             UnreachableTargetWarning(
-                f"{chain}: the last target (t = {targets[ids.index(ident)].t:g} s) was not reached by the "
+                f"{chain}: the last target (t = {target.t:g} s) was not reached by the "
                 f"end of the run ({', '.join(parts)} off); {why}"
             ),
             stacklevel=3,
         )
+
+
+def _pinned(chain: Chain, targets: Sequence[Target], last: int, ids: Sequence[int]) -> str:
+    """A hint naming the joints of ``chain`` that angle targets (up to the target with id ``last``)
+    hold, which pull against a position or orientation target; "" if none does."""
+    held: dict[str, Target] = {}  # joint -> the last angle target naming it
+    for tg, ident in zip(targets, ids, strict=True):
+        if tg.chain == chain.name and tg.angles:
+            held.update(dict.fromkeys(tg.angles, tg))
+        if ident == last:
+            break
+    if not held:
+        return ""
+    by_target: dict[int, list[str]] = {}
+    for joint in chain.joint_names:  # in joint order
+        if joint in held:
+            by_target.setdefault(id(held[joint]), []).append(joint)
+    pins = []
+    for names in by_target.values():
+        tg = held[names[0]]
+        where = f" (line {tg.line})" if tg.line else ""
+        verb = "is" if len(names) == 1 else "are"
+        pins.append(f"{', '.join(names)} {verb} held by the angle target at t = {tg.t:g} s{where}")
+    plural = "s" if len(held) > 1 else ""
+    return (
+        f"joint{plural} {', '.join(pins)}: a joint an angle target names keeps following the angle "
+        "track for the rest of the run and pulls against the position loop (docs/targets.md, angles); "
+        "to free them, leave them out of the angle targets, or give the pose as angles"
+    )

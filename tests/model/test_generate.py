@@ -74,6 +74,12 @@ def test_joint_column_naming_is_reusable(human: Body) -> None:
     ("args", "words"),
     [
         (["--record-rate", "5000"], "--record-rate: 5000.0 Hz is above the control rate"),
+        (
+            ["--record-rate", "300"],
+            "--record-rate: 300 Hz does not divide the control rate 1000 Hz (a row is written every k-th "
+            "tick, k a whole number); the nearest rates that do: 333.333 Hz (every 3 ticks) and 250 Hz "
+            "(every 4 ticks)",
+        ),
         (["--duration", "-1"], "--duration: must be a positive"),
         (["--rate", "0"], "--rate: must be a positive"),
     ],
@@ -176,6 +182,31 @@ def test_the_warning_says_why_the_last_target_was_not_reached(human: Body) -> No
     with pytest.warns(UnreachableTargetWarning) as caught:
         generate(human, loads_targets(far, human), rate=500)
     assert any("came to rest short of it: it is out of reach" in str(w.message) for w in caught)
+
+
+PINNED = """version = 1
+[[target]]
+chain = "right_arm"
+t = 1.0
+angles = { shoulder_flex = 0.3, elbow_flex = 0.6 }
+[[target]]
+chain = "right_arm"
+t = 2.5
+position = [0.4596, -0.2569, 0.075]
+"""
+
+
+def test_the_warning_names_joints_an_earlier_angle_target_holds(human: Body) -> None:
+    """The position alone is reached; after an angle target on its joints it is not, and the
+    warning names those joints and that target instead of only blaming reach and limits."""
+    alone = PINNED.split("[[target]]")
+    result = generate(human, loads_targets(alone[0] + "[[target]]" + alone[2], human), rate=500)
+    assert result.final["right_arm"].reached
+    with pytest.warns(UnreachableTargetWarning) as caught:
+        generate(human, loads_targets(PINNED, human), rate=500)
+    (message,) = [str(w.message) for w in caught]
+    assert "joints shoulder_flex, elbow_flex are held by the angle target at t = 1 s (line 2)" in message
+    assert "leave them out of the angle targets" in message
 
 
 def test_a_default_run_of_years_is_refused_before_it_starts(
