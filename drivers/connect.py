@@ -33,6 +33,7 @@ from smhw.drivers.url import (
     parse_options,
     str_option,
 )
+from smhw.errors import ConfigError
 from smhw.servos.model import UnknownModelError
 from smhw.transport import Transport
 
@@ -136,7 +137,7 @@ def _open_sim(sim: SimBus, driver: str | None, options: Mapping[str, Any]) -> Se
 
 def _open_sim_url(url: BusUrl, driver: str | None, options: Mapping[str, Any]) -> ServoBus:
     from smhw.drivers.dynamixel import DynamixelBus
-    from smhw.sim import sim_bus
+    from smhw.sim import SimBusError, sim_bus
 
     spec = {**DynamixelBus.options, **SIM_OPTIONS}  # every option a sim URL may carry
     opts = parse_options(url, spec)
@@ -167,6 +168,8 @@ def _open_sim_url(url: BusUrl, driver: str | None, options: Mapping[str, Any]) -
         )
     except UnknownModelError as exc:
         raise BusUrlError(f"bus URL {url.text!r}: servo: {exc}") from None
+    except (ConfigError, SimBusError) as exc:  # e.g. a fault aimed at a servo the URL does not have
+        raise BusUrlError(f"bus URL {url.text!r}: {exc}") from None
     bus = _open_sim(sim, driver, opts)
     bus.sim = sim
     return bus

@@ -147,7 +147,9 @@ class SimBus:
         if isinstance(faults, FaultPlan):
             self.faults = faults
         else:
-            self.faults = FaultPlan.parse(faults, seed)
+            self.faults = FaultPlan.parse(faults, seed, where="faults")
+        self.faults.check_servo_ids({name: ids})  # a fault on a missing ID would never fire
+        self.faults.bus_ids = lambda: {self.name: [s.id for s in self.servos]}
         self._events: list[Fault] = self.faults.events()
         self._pending_plugs: list[tuple[float, list[SimServo]]] = []
         self._parser = self.device.parser()

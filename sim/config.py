@@ -57,6 +57,9 @@ class BusSpec:
     baud: int | None = None
     faults: str = ""
     seed: int = 0
+    faults_at: Callable[[str], ConfigError] | None = field(default=None, compare=False, repr=False)
+    """Where ``faults`` was written (a message to a ConfigError naming the config file and line),
+    when it came from a file."""
 
 
 # -- the TOML file --------------------------------------------------------------------------------
@@ -97,7 +100,7 @@ def load_config(path: str | Path) -> BusSpec:
     servos = []
     for i, entry in enumerate(data.servo):
         servos.append(_servo_from_entry(f, i, entry))
-    spec = BusSpec(servos, data.baud, data.faults, data.seed)
+    spec = BusSpec(servos, data.baud, data.faults, data.seed, lambda m: f.error(("faults",), m))
     check_bus(spec, f.error)
     return spec
 
@@ -223,12 +226,23 @@ def spec_from_args(
     if faults is not None:
         parse_spec(faults)
         spec.faults = faults
+        spec.faults_at = None
     if seed is not None:
         spec.seed = seed
     check_bus(spec)
-    where = "--faults" if faults is not None else "faults"  # the flag, or the config file's key
-    check_servo_ids(spec.faults, {"sim": [s.id for s in spec.servos]}, where=where)
+    _check_fault_targets(spec, "sim", "--faults" if faults is not None else "faults")
     return spec
+
+
+def _check_fault_targets(spec: BusSpec, name: str, where: str) -> None:
+    """:func:`check_servo_ids` for the spec's one bus, at the config file's line when the faults
+    came from one (the servos may come from the file and the command line)."""
+    try:
+        check_servo_ids(spec.faults, {name: [s.id for s in spec.servos]}, where=where)
+    except ConfigError as exc:
+        if spec.faults_at is None:
+            raise
+        raise spec.faults_at(exc.reason) from None
 
 
 # -- building it ----------------------------------------------------------------------------------
@@ -237,7 +251,7 @@ def spec_from_args(
 def build_bus(spec: BusSpec, clock: Clock | None = None, name: str = "sim") -> SimBus:
     """The bus a checked :class:`BusSpec` describes (its faults must name servos it has: a fault
     on a missing ID would silently do nothing)."""
-    check_servo_ids(spec.faults, {name: [s.id for s in spec.servos]}, where="faults")
+    _check_fault_targets(spec, name, "faults")
     servos = []
     for s in spec.servos:
         registers = dict(s.registers)

@@ -23,7 +23,7 @@ from __future__ import annotations
 import operator
 import random
 import re
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -76,6 +76,9 @@ class FaultPlan:
         except TypeError:
             raise ConfigError(f"{seed!r} is not an integer", key="seed") from None
         self.rng = random.Random(seed)
+        self.bus_ids: Callable[[], Mapping[str, Iterable[int]]] | None = None
+        """The IDs on the bus this plan belongs to, by bus name, now (set by the bus, which
+        checks the plan against them): what :meth:`once` aims at must be there."""
         self._once: list[tuple[str, int | None, float]] = []
         self._reply = [f for f in self.faults if f.kind in REPLY_KINDS]
 
@@ -87,10 +90,22 @@ class FaultPlan:
         return bool(self.faults or self._once)
 
     def once(self, kind: str, servo_id: int | None = None, delay: float = 0.03) -> None:
-        """Apply ``kind`` to the next reply (of ``servo_id``, or of any servo)."""
+        """Apply ``kind`` to the next reply (of ``servo_id``, which must be on the bus, or of any
+        servo)."""
         if kind not in REPLY_KINDS:
-            raise ValueError(f"once() takes a reply fault ({', '.join(REPLY_KINDS)}), not {kind!r}")
+            raise ConfigError(f"once() takes a reply fault ({', '.join(REPLY_KINDS)}), not {kind!r}")
+        if servo_id is not None and self.bus_ids is not None:
+            ids = {name: sorted(got) for name, got in self.bus_ids().items()}
+            if not any(servo_id in got for got in ids.values()):
+                raise ConfigError(
+                    f"once({kind!r}, {servo_id!r}): no servo {servo_id!r} on the bus; {_have(ids)}"
+                )
         self._once.append((kind, servo_id, delay))
+
+    def check_servo_ids(self, buses: Mapping[str, Iterable[int]], *, where: str = "faults") -> None:
+        """:func:`check_servo_ids` for this plan on the bus(es) it belongs to."""
+        ids = {name: sorted(set(got)) for name, got in buses.items()}
+        _check_targets(self.faults, {i for got in ids.values() for i in got}, "", ids, where)
 
     def events(self) -> list[Fault]:
         """The timed faults (unplug, brownout), in time order."""
@@ -206,11 +221,10 @@ def check_servo_ids(
     nothing. ``buses`` maps each simulated bus to its servo IDs; ``spec`` is one SPEC for every bus
     or one per bus name. The error names the ID, the SPEC item and the IDs each bus has."""
     ids = {name: sorted(set(got)) for name, got in buses.items()}
-    have = "; ".join(
-        f"bus {name!r} has IDs {', '.join(map(str, got)) or '(none)'}" for name, got in ids.items()
-    )
     if isinstance(spec, str):
-        plans: list[tuple[str, str, set[int]]] = [("", spec, {i for got in ids.values() for i in got})]
+        plans: list[tuple[str, Iterable[Fault], set[int]]] = [
+            ("", parse_spec(spec, where=where), {i for got in ids.values() for i in got})
+        ]
     else:
         unknown = [name for name in spec if name not in ids]
         if unknown:
@@ -218,14 +232,25 @@ def check_servo_ids(
                 f"faults for bus {unknown[0]!r}, which is not simulated; the buses are {', '.join(ids)}",
                 key=where,
             )
-        plans = [(name, text, set(ids[name])) for name, text in spec.items()]
-    for bus, text, known in plans:
-        for fault in parse_spec(text, where=where):
-            missing = sorted((fault.ids or frozenset()) - known)
-            if missing:
-                which = ", ".join(map(str, missing))
-                servo = "servo" if len(missing) == 1 else "servos"
-                on = (
-                    f"bus {bus!r}" if bus else ("the simulated bus" if len(ids) == 1 else "any simulated bus")
-                )
-                raise ConfigError(f"{fault.text!r}: no {servo} {which} on {on}; {have}", key=where)
+        plans = [(name, parse_spec(text, where=where), set(ids[name])) for name, text in spec.items()]
+    for bus, faults, known in plans:
+        _check_targets(faults, known, bus, ids, where)
+
+
+def _check_targets(
+    faults: Iterable[Fault], known: set[int], bus: str, ids: Mapping[str, list[int]], where: str
+) -> None:
+    """The rule of :func:`check_servo_ids` for parsed faults against the IDs ``known``."""
+    for fault in faults:
+        missing = sorted((fault.ids or frozenset()) - known)
+        if missing:
+            which = ", ".join(map(str, missing))
+            servo = "servo" if len(missing) == 1 else "servos"
+            on = f"bus {bus!r}" if bus else ("the simulated bus" if len(ids) == 1 else "any simulated bus")
+            raise ConfigError(f"{fault.text!r}: no {servo} {which} on {on}; {_have(ids)}", key=where)
+
+
+def _have(ids: Mapping[str, Iterable[int]]) -> str:
+    return "; ".join(
+        f"bus {name!r} has IDs {', '.join(map(str, sorted(got))) or '(none)'}" for name, got in ids.items()
+    )

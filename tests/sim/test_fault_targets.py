@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -100,8 +101,8 @@ def test_sim_serve_and_sim_config_files_refuse_faults_on_missing_servos(tmp_path
         spec_from_args(["1=xl430-w250", "2=xl430-w250"], faults="unplug@9:1s")
     config = tmp_path / "bus.toml"
     config.write_text('faults = "drop@3:0.1"\n\n[[servo]]\nid = 1\nmodel = "xl430-w250"\n')
-    with pytest.raises(ConfigError, match=r"^faults: 'drop@3:0.1': no servo 3 "):
-        spec_from_args([], config=config)
+    with pytest.raises(ConfigError, match=rf"^{re.escape(str(config))}:1: faults: 'drop@3:0.1': no servo 3 "):
+        spec_from_args([], config=config)  # at the file's line (D7)
     spec_from_args(["3=xl430-w250"], config=config)  # the servo comes from the command line: fine
     with pytest.raises(ConfigError, match="no servo 5 "):
         build_bus(BusSpec(spec_from_args(["1=xl430-w250"]).servos, faults="late@5:0.1/30ms"))
