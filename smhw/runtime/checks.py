@@ -21,6 +21,9 @@ from smhw.errors import SmhwError
 from smhw.runtime.buses import Link, wire_time
 from smhw.runtime.config import Puppet, Servo
 
+LEVELS = ("error", "warning")
+"""A finding's levels: an error stops the start, a warning is reported."""
+
 
 @dataclass(frozen=True)
 class Finding:
@@ -30,6 +33,12 @@ class Finding:
     servo: str | None
     """Servo name (None: the whole puppet)."""
     message: str
+
+    def __post_init__(self) -> None:
+        if self.level not in LEVELS:  # a "fatal" finding would pass as a mere warning
+            raise SmhwError(
+                f"a start-up finding's level must be {' or '.join(map(repr, LEVELS))}, not {self.level!r}"
+            )
 
     def __str__(self) -> str:
         if not self.servo or self.message.startswith((f"{self.servo} ", f"{self.servo}:")):  # named already
@@ -83,25 +92,39 @@ class CheckContext:
                 self._link_of[puppet.servos[i].name] = link
         self._cache: dict[tuple[str, str], int] = {}
 
-    def link(self, servo: Servo) -> Link:
-        return self._link_of[servo.name]
+    def servo(self, servo: Servo | str) -> Servo:
+        """The puppet's servo of that name (a Servo is taken as it is); an unknown name is an
+        SmhwError listing the puppet's servos."""
+        if not isinstance(servo, str):
+            return servo
+        try:
+            return self.puppet.servo(servo)
+        except KeyError:
+            names = ", ".join(s.name for s in self.puppet.servos)
+            raise SmhwError(f"{self.puppet.name} has no servo {servo!r}; its servos are {names}") from None
 
-    def read(self, servo: Servo, register: str) -> int:
-        """One register of one servo (raw signed value), read once per start."""
+    def link(self, servo: Servo | str) -> Link:
+        return self._link_of[self.servo(servo).name]
+
+    def read(self, servo: Servo | str, register: str) -> int:
+        """One register of one servo (a Servo or its name; raw signed value), read once per start."""
+        servo = self.servo(servo)
         key = (servo.name, register)
         if key not in self._cache:
             bus = self.link(servo).bus
             self._cache[key] = patiently(lambda: bus.read(servo.id, register), self._pause)
         return self._cache[key]
 
-    def write(self, servo: Servo, register: str, value: int) -> None:
+    def write(self, servo: Servo | str, register: str, value: int) -> None:
         """Write one register of one servo (acknowledged), patiently like :meth:`read`."""
+        servo = self.servo(servo)
         bus = self.link(servo).bus
         patiently(lambda: bus.write(servo.id, register, value), self._pause)
         self._cache[(servo.name, register)] = value
 
-    def read_role(self, servo: Servo, role: str) -> int | None:
+    def read_role(self, servo: Servo | str, role: str) -> int | None:
         """The register playing ``role`` (smhw.servos ROLES), or None if the model has none."""
+        servo = self.servo(servo)
         reg = servo.model.role(role)
         return None if reg is None else self.read(servo, reg.name)
 
