@@ -58,6 +58,31 @@ def refuse_overwriting(output: str | Path, inputs: Mapping[str, str | Path | Non
             )
 
 
+RECORDING_START = b"t,"
+"""How every recording (smhw play, smhw generate) begins: its CSV header's first column."""
+
+
+def refuse_recording_over(output: str | Path, inputs: Mapping[str, str | Path | None], key: str) -> None:
+    """A recording must never replace an input: none of ``inputs`` (as :func:`refuse_overwriting`),
+    and no existing file that is not itself a recording, so that a show, a gesture or lexicon file,
+    a config or a calibration a caller did not list is safe too. An earlier recording may be
+    replaced (recording a show again); so may a device (``/dev/null``) or a pipe."""
+    refuse_overwriting(output, inputs, key)
+    try:
+        if not stat.S_ISREG(os.stat(output).st_mode):
+            return  # nothing there, or a device (/dev/null) or a pipe: nothing to lose
+        with open(output, "rb") as f:
+            head = f.read(len(RECORDING_START))
+    except OSError:
+        return  # not there, or not readable: writing it says why
+    if head and head != RECORDING_START:
+        raise ConfigError(
+            f"{output} exists and is not a recording (a recording starts with the header 't,...'): "
+            "the output would overwrite it; give another file",
+            key=key,
+        )
+
+
 def atomic_write_text(path: str | Path, text: str, *, make_parents: bool = False) -> Path:
     """Write ``text`` (UTF-8) to ``path`` atomically (:func:`atomic_write_bytes`)."""
     return atomic_write_bytes(path, text.encode("utf-8"), make_parents=make_parents)

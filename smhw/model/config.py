@@ -10,6 +10,7 @@ map; they call :func:`build_body` on their own parsed file. Every mistake is rep
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import replace
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -284,6 +285,7 @@ def build_body(file: TomlFile, spec: BodySpec | None = None, *, stature: float |
 
     chains: dict[str, Chain] = {}
     base_layers: dict[str, list[tuple[TomlFile, KeyPath, dict[str, Any]]]] = {}
+    bases: tuple[Path, ...] = ()
     if spec.base is not None:
         base_path = referenced(file.path, spec.base)
         if base_path is None:
@@ -293,6 +295,7 @@ def build_body(file: TomlFile, spec: BodySpec | None = None, *, stature: float |
         base_file = load(base_path)
         base_spec = base_file.validate(BodySpec)
         base_body = build_body(base_file, base_spec, stature=height if spec.stature is not None else None)
+        bases = body_files(base_body)
         keep = spec.use if spec.use is not None else list(base_body.chain_names)
         for i, name in enumerate(keep):
             if name not in base_body.chain_names:
@@ -334,7 +337,60 @@ def build_body(file: TomlFile, spec: BodySpec | None = None, *, stature: float |
         params = _loop_params(layers)
         chain = replace(chain, loop=params)
         built[name] = replace(chain, reach=kinematics.reach(chain))
-    return Body(spec.name, _parent_first(file, built))
+        if built[name].reach > MAX_REACH and name in spec.chains:
+            raise file.error(
+                _longest_offset(spec.chains[name], ("chains", name)),
+                f"chain {name!r} is {built[name].reach:.4g} m long, over the {MAX_REACH:g} m a body may "
+                "reach: lengths are in m (0.18, not 180 mm)"
+                + (" and here fractions of the stature" if spec.length_unit == "stature" else ""),
+            )
+    body = Body(spec.name, _parent_first(file, built))
+    urdfs = [referenced(file.path, cs.urdf) for cs in spec.chains.values() if cs.urdf is not None]
+    _remember(body, (file.path.resolve(), *bases, *(p for p in urdfs if p is not None)))
+    return body
+
+
+_FILES: dict[int, tuple[Path, ...]] = {}
+"""The files each body built by :func:`build_body` was read from, by ``id`` (a Body holds numpy
+arrays: it cannot be a dictionary key); an entry goes when its body does."""
+
+
+def _remember(body: Body, files: tuple[Path, ...]) -> None:
+    _FILES[id(body)] = tuple(dict.fromkeys(files))
+    weakref.finalize(body, _FILES.pop, id(body), None)
+
+
+def body_files(body: Body) -> tuple[Path, ...]:
+    """The files ``body`` was built from: its config first, then each ``base`` it builds on (in
+    order) and any URDF a chain reads; empty for a body built in code. An output must never
+    replace one of them (a recording over ``human.toml``)."""
+    return _FILES.get(id(body), ())
+
+
+def body_inputs(body: Body, first: str = "the body config") -> dict[str, Path]:
+    """:func:`body_files` named for :func:`smhw.fileio.refuse_overwriting`: ``first`` for the
+    config itself, then "the base body config" (2, 3, ...) and "the URDF file"."""
+    files = body_files(body)
+    out: dict[str, Path] = {}
+    for i, f in enumerate(files):
+        what = (
+            first if i == 0 else ("the URDF file" if f.suffix.lower() == ".urdf" else "the base body config")
+        )
+        n, key = 2, what
+        while key in out:
+            key, n = f"{what} {n}", n + 1
+        out[key] = f
+    return out
+
+
+def _longest_offset(cs: ChainSpec, where: KeyPath) -> KeyPath:
+    """The key of a chain's longest written offset (a joint origin's or the end's xyz), to point at."""
+    offsets: list[tuple[float, KeyPath]] = [(0.0, where)]
+    for i, js in enumerate(cs.joints or []):
+        offsets.append((math.dist(js.origin.xyz, (0, 0, 0)), [*where, "joints", i, "origin", "xyz"]))
+    if cs.end is not None:
+        offsets.append((math.dist(cs.end.xyz, (0, 0, 0)), [*where, "end", "xyz"]))
+    return max(offsets, key=lambda o: o[0])[1]
 
 
 def _parse_root(

@@ -16,7 +16,9 @@ from pathlib import Path
 import numpy as np
 
 from smhw.errors import ConfigError
+from smhw.fileio import refuse_recording_over
 from smhw.model.chains import Body, Chain
+from smhw.model.config import body_inputs
 from smhw.model.controller import ChainStatus, Controller, UnreachableTargetWarning
 from smhw.model.recording import CsvRecorder, model_columns
 from smhw.model.targets import Target
@@ -144,6 +146,8 @@ def generate(
     if duration is not None and not (math.isfinite(duration) and duration > 0):
         raise ConfigError(f"must be a positive number of seconds (got {duration})", key="--duration")
     every = record_every(tick_rate, record_rate)
+    if record is not None:  # never over a file the run reads: the body's configs, the targets
+        refuse_recording_over(record, body_inputs(body), key="record")
     ctl = Controller(body)
     ids = ctl.add(targets)
     columns = model_columns(body)
