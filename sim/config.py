@@ -30,7 +30,7 @@ from smhw.servos import MODEL_NAMES, ServoModel, UnknownRegisterError, get_model
 from smhw.sim.bus import SimBus
 from smhw.sim.clock import Clock
 from smhw.sim.faults import FaultPlan, check_servo_ids, parse_spec
-from smhw.sim.servo import make_servo
+from smhw.sim.servo import SimSettingError, make_servo, start_ticks
 from smhw.tomlconf import KeyPath, Table, TomlFile, load
 
 FAMILY = {
@@ -68,9 +68,9 @@ class BusSpec:
 class _ServoEntry(Table):
     id: int = Field(ge=0, le=253)
     model: str
-    position: float | None = None
+    position: float | None = Field(default=None, allow_inf_nan=False)  # a finite number, or file:line
     position_ticks: int | None = None
-    voltage: float | None = Field(default=None, gt=0, le=30)
+    voltage: float | None = Field(default=None, gt=0, le=30, allow_inf_nan=False)
     registers: dict[str, int] = Field(default_factory=dict)
 
 
@@ -110,13 +110,13 @@ def _servo_from_entry(f: TomlFile, i: int, entry: _ServoEntry) -> ServoSpec:
         model = get_model(entry.model)
     except ConfigError as exc:
         raise f.error(("servo", i, "model"), exc.reason) from None
-    if entry.position is not None and entry.position_ticks is not None:
-        raise f.error(("servo", i, "position"), "give position (rad) or position_ticks, not both")
     ticks: float | None = None
-    if entry.position is not None:
-        ticks = entry.position / model.position_scale
-    elif entry.position_ticks is not None:
-        ticks = float(entry.position_ticks)
+    if entry.position is not None or entry.position_ticks is not None:
+        key = "position" if entry.position is not None else "position_ticks"
+        try:
+            ticks = start_ticks(model, entry.position, entry.position_ticks)  # the API's rule
+        except SimSettingError as exc:
+            raise f.error(("servo", i, key), str(exc)) from None
     registers = {}
     for name, value in entry.registers.items():
         try:
@@ -259,7 +259,7 @@ def build_bus(spec: BusSpec, clock: Clock | None = None, name: str = "sim") -> S
         if spec.baud is not None and baud_name not in registers:
             registers[baud_name] = s.model.baud_value(spec.baud)
         servos.append(
-            make_servo(s.model, s.id, position=s.position_ticks, voltage=s.voltage, registers=registers)
+            make_servo(s.model, s.id, position_ticks=s.position_ticks, voltage=s.voltage, registers=registers)
         )
     bus = SimBus(
         servos, baudrate=spec.baud, faults=FaultPlan.parse(spec.faults, spec.seed), clock=clock, name=name

@@ -214,7 +214,9 @@ def layout(model: ServoModel) -> Layout:
 class SimServo:
     """A servo on the simulated bus. Not thread-safe; the bus owns the time.
 
-    ``position`` is the shaft's initial encoder count (default: mid-range); ``registers``
+    The shaft starts at ``position`` (rad, on the control table's scale: 0 rad is tick 0, as
+    ``position`` in a sim config file) or ``position_ticks`` (an encoder count, as
+    ``position_ticks`` in the file); default: mid-range. ``registers``
     overrides control-table values (signed, by name) as if they had been configured earlier and,
     for EEPROM items, saved; ``voltage`` is the supply (default: the model's nominal voltage).
     """
@@ -225,11 +227,13 @@ class SimServo:
         servo_id: int = 1,
         *,
         position: float | None = None,
+        position_ticks: float | None = None,
         registers: Mapping[str, int] | None = None,
         voltage: float | None = None,
         ambient: float = AMBIENT,
         t: float = 0.0,
     ) -> None:
+        ticks = start_ticks(model, position, position_ticks)
         self.model = model
         self._layout = layout(model)
         # register names of the roles read on every packet or physics step, looked up once
@@ -264,7 +268,7 @@ class SimServo:
         self._plain_reads: dict[tuple[int, int], tuple[str, ...]] = {}
         """(address, length) of reads seen so far that touch plain memory only -> the live
         registers they overlap."""
-        self.actual = float(model.position_center if position is None else position)
+        self.actual = ticks
         self.shaft_velocity = 0.0
         self.follower = motion.Follower(self.actual)
         self.output = 0.0
@@ -1486,17 +1490,46 @@ class FeetechServo(SimServo):
         return {name: how for name, how in live.items() if self.has(name)}
 
 
+def start_ticks(model: ServoModel, position: float | None, position_ticks: float | None) -> float:
+    """The encoder count a servo starts at, from ``position`` (rad, control-table scale: 0 rad is
+    tick 0) or ``position_ticks``; default mid-range. The one definition for the Python API and
+    sim config files. A position must be finite and, in rad, one the servo can be sent to (its
+    Goal Position range), which also catches an encoder count given as ``position``."""
+    if position is not None and position_ticks is not None:
+        raise SimSettingError("give position (rad) or position_ticks, not both")
+    if position_ticks is not None:
+        if isinstance(position_ticks, bool) or not isinstance(position_ticks, numbers.Real):
+            raise SimSettingError(f"position_ticks must be a finite encoder count, not {position_ticks!r}")
+        if not math.isfinite(position_ticks):
+            raise SimSettingError(f"position_ticks must be a finite encoder count, not {position_ticks!r}")
+        return float(position_ticks)
+    if position is None:
+        return float(model.position_center)
+    goal = model.register(model.roles["goal_position"])
+    lo = (goal.min if goal.min is not None else 0) * model.position_scale
+    hi = (goal.max if goal.max is not None else 2 * model.position_center) * model.position_scale
+    rad = _setting(
+        "position",
+        position,
+        (lo, hi),
+        f"rad ({model.name}'s Goal Position range; an encoder count is position_ticks)",
+    )
+    return rad / model.position_scale
+
+
 def make_servo(
     model: ServoModel,
     servo_id: int = 1,
     *,
     position: float | None = None,
+    position_ticks: float | None = None,
     registers: Mapping[str, int] | None = None,
     voltage: float | None = None,
     ambient: float = AMBIENT,
     t: float = 0.0,
 ) -> SimServo:
-    """The simulated servo for ``model``, with its family's firmware (see :class:`SimServo`)."""
+    """The simulated servo for ``model``, with its family's firmware (see :class:`SimServo`:
+    ``position`` in rad, ``position_ticks`` an encoder count, as in a sim config file)."""
     families: dict[str, type[SimServo]] = {
         "dxl2": XServo,
         "dxl1": AXServo,
@@ -1504,5 +1537,12 @@ def make_servo(
         "scs": FeetechServo,
     }
     return families[model.protocol](
-        model, servo_id, position=position, registers=registers, voltage=voltage, ambient=ambient, t=t
+        model,
+        servo_id,
+        position=position,
+        position_ticks=position_ticks,
+        registers=registers,
+        voltage=voltage,
+        ambient=ambient,
+        t=t,
     )

@@ -328,8 +328,8 @@ def test_the_offset_the_firmware_ignores_in_position_mode_is_the_models() -> Non
 
     x = get_model("xl430-w250")
     assert x.position_mode_offset_limit == 1024
-    ignored = make_servo(x, 1, position=2048, registers={"homing_offset": 1500})
+    ignored = make_servo(x, 1, position_ticks=2048, registers={"homing_offset": 1500})
     assert ignored.present_position == 2048
     wider = dataclasses.replace(x, position_mode_offset_limit=2000)
-    honoured = make_servo(wider, 1, position=2048, registers={"homing_offset": 1500})
+    honoured = make_servo(wider, 1, position_ticks=2048, registers={"homing_offset": 1500})
     assert honoured.present_position == 2048 + 1500

@@ -27,7 +27,8 @@ def servo(model: str, sid: int, **kwargs: object) -> SimServo:
 def test_sync_read_example() -> None:
     """e-manual Sync Read: ID1 Present Position 166, ID2 2079."""
     bus = SimBus(
-        [servo("xm430-w350", 1, position=166), servo("xm430-w350", 2, position=2079)], baudrate=1_000_000
+        [servo("xm430-w350", 1, position_ticks=166), servo("xm430-w350", 2, position_ticks=2079)],
+        baudrate=1_000_000,
     )
     got = exchange(bus, "FF FF FD 00 FE 09 00 82 84 00 04 00 01 02 CE FA", 30)
     assert got == h("FF FF FD 00 01 08 00 55 00 A6 00 00 00 8C C0") + h(
@@ -47,9 +48,9 @@ def test_bulk_read_example() -> None:
 def test_fast_sync_read_example() -> None:
     """e-manual Fast Sync Read: IDs 3, 7, 4 at 166, 2079, 1023; segment CRCs 84 08, 16 CA, D1 9E."""
     servos = [
-        servo("xl330-m288", 3, position=166),
-        servo("xl330-m288", 7, position=2079),
-        servo("xl330-m288", 4, position=1023),
+        servo("xl330-m288", 3, position_ticks=166),
+        servo("xl330-m288", 7, position_ticks=2079),
+        servo("xl330-m288", 4, position_ticks=1023),
     ]
     bus = SimBus(servos, baudrate=1_000_000)
     got = exchange(bus, "FF FF FD 00 FE 0A 00 8A 84 00 04 00 03 07 04 20 F2", 32)
