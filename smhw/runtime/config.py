@@ -28,6 +28,7 @@ bus is opened.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -154,6 +155,9 @@ class RuntimeSpec(Table):
 class PuppetSpec(BodySpec):
     """A puppet file: a body plus buses, servo map, calibration and runtime settings."""
 
+    name: Annotated[str, Field(min_length=1)]
+    """Names the puppet in messages and its calibration file (``calibration/NAME.toml``).
+    Required: a default would give every unnamed puppet one shared calibration file."""
     buses: dict[str, BusSpec] = Field(min_length=1)
     servos: dict[str, ServoSpec] = Field(min_length=1)
     calibration: dict[str, CalibrationSpec] = Field(default_factory=dict)
@@ -225,6 +229,7 @@ def load_puppet(path: str | Path, *, calibration: str | Path | None = None) -> P
             "this is a body config, not a puppet: a puppet config adds [buses.NAME] and [servos.NAME] "
             "tables (docs/runtime.md)",
         )
+    require_name(file)
     spec = file.validate(PuppetSpec)
     body = build_body(file, spec)
     _check_buses(file, spec)
@@ -233,7 +238,7 @@ def load_puppet(path: str | Path, *, calibration: str | Path | None = None) -> P
         expected = {name: (s.bus, s.id, get_model(s.model).name) for name, s in spec.servos.items()}
         require_servos(cal_file, expected, cal_source, spec.name)
     servos = tuple(_servo(file, spec, body, name, s, cal_file, cal_source) for name, s in spec.servos.items())
-    _check_joints_driven_once(file, servos)
+    _check_joints_driven_once(file, spec, servos)
     return Puppet(
         name=spec.name,
         path=file.path,
@@ -244,6 +249,19 @@ def load_puppet(path: str | Path, *, calibration: str | Path | None = None) -> P
         calibration_source=cal_source
         if cal_file is not None
         else ("config" if spec.calibration else "default"),
+    )
+
+
+def require_name(file: TomlFile) -> None:
+    """A puppet config must say ``name = "..."``; the error suggests one from the file's name."""
+    if "name" in file.data:
+        return
+    suggested = "".join(c if c.isalnum() else "_" for c in file.path.stem).strip("_") or "my_puppet"
+    raise file.error(
+        ("name",),
+        f'a puppet config needs a name, e.g. name = "{suggested}" at the top: it names the puppet in '
+        "messages and its calibration file (calibration/NAME.toml), which every unnamed puppet "
+        "would otherwise share",
     )
 
 
@@ -377,9 +395,18 @@ def _servo(
             raise file.error(key, "a coupling coefficient of 0 drives nothing; leave the joint out")
         joints.append((chain, joint, float(c)))
     cal = cal_file.servos[name] if cal_file is not None else _config_calibration(file, spec, name, s, model)
+    if s.max_velocity is not None and s.max_velocity > model.max_speed * (1 + 1e-9):
+        as_rad = math.radians(s.max_velocity)  # a value meant as °/s, the usual slip
+        meant = f" ({s.max_velocity:g} °/s is {as_rad:.2f} rad/s)" if as_rad <= model.max_speed else ""
+        raise file.error(
+            [*where, "max_velocity"],
+            f"{s.max_velocity:g} rad/s is faster than an {model.name} can turn (its no-load speed is "
+            f"{model.max_speed:.2f} rad/s = {math.degrees(model.max_speed):.0f} °/s): max_velocity is "
+            f"in rad/s of the servo angle{meant}; leave it out for the model's top speed",
+        )
     vmax = s.max_velocity if s.max_velocity is not None else model.max_speed
     servo = Servo(name, s.bus, s.id, model, tuple(joints), cal, vmax)
-    _check_range_overlaps_limits(file, body, servo, where, cal_source if cal_file is not None else None)
+    _check_range_overlaps_limits(file, spec, body, servo, cal_source if cal_file is not None else None)
     return servo
 
 
@@ -413,12 +440,26 @@ def _config_calibration(
     try:
         return ServoCalibration.model_validate(values)
     except ValidationError as exc:
-        message = "; ".join(str(e["msg"]).removeprefix("Value error, ") for e in exc.errors())
-        raise file.error(("calibration", name), message) from None
+        errors = exc.errors()
+        message = "; ".join(str(e["msg"]).removeprefix("Value error, ") for e in errors)
+        named = [str(k) for k in errors[0]["loc"][:1]] + message.replace("..", " ").split()
+        raise file.error(_calibration_key(spec, name, named), message) from None
+
+
+def _calibration_key(spec: PuppetSpec, name: str, named: list[str]) -> KeyPath:
+    """Where a problem with the config's ``[calibration.NAME]`` is shown: the first key of
+    ``named`` (the field a check names, then the words of its message) written in that table,
+    else the table's header; ``servos.NAME`` when the config has no such table."""
+    entry = spec.calibration.get(name)
+    if entry is None:
+        return ("servos", name)
+    written = entry.model_fields_set
+    key = next((k for k in named if k in written), None)
+    return ("calibration", name, key) if key is not None else ("calibration", name)
 
 
 def _check_range_overlaps_limits(
-    file: TomlFile, body: Body, servo: Servo, where: KeyPath, cal_source: str | None
+    file: TomlFile, spec: PuppetSpec, body: Body, servo: Servo, cal_source: str | None
 ) -> None:
     """The servo's calibrated range must overlap what its joints allow; the error names the
     calibration file's line when the calibration came from one (``cal_source``), else the config's."""
@@ -429,7 +470,9 @@ def _check_range_overlaps_limits(
     key, message = problem
     if cal_source is not None:
         raise load(cal_source).error(("servos", servo.name, *([key] if key else [])), message)
-    raise file.error(where, message)
+    suspects = [key] if key else []
+    suspects += ["reference_angle", "reference_ticks", "direction", "range_min", "range_max"]
+    raise file.error(_calibration_key(spec, servo.name, suspects), message)
 
 
 def joint_limit_image(body: Body, servo: Servo) -> tuple[float, float]:
@@ -443,13 +486,14 @@ def joint_limit_image(body: Body, servo: Servo) -> tuple[float, float]:
     return lo, hi
 
 
-def _check_joints_driven_once(file: TomlFile, servos: tuple[Servo, ...]) -> None:
+def _check_joints_driven_once(file: TomlFile, spec: PuppetSpec, servos: tuple[Servo, ...]) -> None:
     owner: dict[tuple[str, str], str] = {}
     for s in servos:
         for chain, joint, _ in s.joints:
             other = owner.get((chain, joint))
             if other is not None:
-                key: KeyPath = ("servos", s.name, "joint" if len(s.joints) == 1 else "joints")
+                written = ("joints", f"{chain}.{joint}") if spec.servos[s.name].joints else ("joint",)
+                key: KeyPath = ("servos", s.name, *written)  # the key the file wrote, at its line
                 raise file.error(
                     key, f"joint {chain}.{joint} is already driven by servo {other!r}; one servo per joint"
                 )
@@ -469,5 +513,6 @@ __all__ = [
     "device_url",
     "joint_limit_image",
     "load_puppet",
+    "require_name",
     "url_driver_problem",
 ]

@@ -104,7 +104,7 @@ def test_the_test_arm_has_a_coupled_servo_and_a_virtual_joint() -> None:
         (
             "[calibration.elbow]\ndirection = -1",
             "[calibration.elbow]\nrange_min = 3000\nrange_max = 100",
-            "calibration.elbow",
+            "calibration.elbow.range_min",
             "must be below",
         ),
         ("rate = 100\n", "rate = -5\n", "runtime.rate", "greater than or equal to 1"),
@@ -153,7 +153,7 @@ def test_a_calibrated_range_that_misses_the_joint_limits_is_refused(tmp_path: Pa
         "[calibration.elbow]\nrange_min = 0\nrange_max = 100\nreference_ticks = 100\nreference_angle = -1.0",
     )
     err = _error(tmp_path, text)
-    assert "servos.elbow" in str(err) and "does not overlap" in str(err)
+    assert ": calibration.elbow.reference_angle: " in str(err) and "does not overlap" in str(err)
 
 
 def test_a_body_config_is_not_a_puppet() -> None:
