@@ -82,23 +82,17 @@ class ArmPoser:
         for _ in range(4):
             self._seeds.append(self.lower + rng.uniform(0.25, 0.75, n) * (self.upper - self.lower))
 
-    def _residual(self, q: F64, position: F64, rotation: F64) -> F64:
+    def _residual(self, q: F64, position: F64, rotation: F64 | None) -> F64:
         ej = kinematics.end_jacobian(self.chain, q, self.root)
-        return np.concatenate(
-            [
-                (ej.position - position) / POSITION_SCALE,
-                rotation_vector(ej.rotation @ rotation.T) / ORIENTATION_SCALE,
-                COMFORT * (q - self.rest),
-            ]
-        )
+        turn = [] if rotation is None else [rotation_vector(ej.rotation @ rotation.T) / ORIENTATION_SCALE]
+        return np.concatenate([(ej.position - position) / POSITION_SCALE, *turn, COMFORT * (q - self.rest)])
 
-    def _jacobian(self, q: F64, position: F64, rotation: F64) -> F64:
+    def _jacobian(self, q: F64, position: F64, rotation: F64 | None) -> F64:
         ej = kinematics.end_jacobian(self.chain, q, self.root)
-        return np.vstack(
-            [ej.linear / POSITION_SCALE, ej.angular / ORIENTATION_SCALE, COMFORT * np.eye(self.chain.dof)]
-        )
+        turn = [] if rotation is None else [ej.angular / ORIENTATION_SCALE]
+        return np.vstack([ej.linear / POSITION_SCALE, *turn, COMFORT * np.eye(self.chain.dof)])
 
-    def _solve_from(self, seed: F64, position: F64, rotation: F64) -> tuple[F64, float]:
+    def _solve_from(self, seed: F64, position: F64, rotation: F64 | None) -> tuple[F64, float]:
         res = least_squares(
             self._residual,
             np.clip(seed, self.lower, self.upper),
@@ -112,8 +106,10 @@ class ArmPoser:
         )
         return np.asarray(res.x, dtype=float), float(res.cost)
 
-    def solve(self, position: F64, rotation: F64, seed: F64 | None = None) -> ArmPose:
-        """The best posture near ``seed`` (the previous key's posture keeps a movement continuous)."""
+    def solve(self, position: F64, rotation: F64 | None, seed: F64 | None = None) -> ArmPose:
+        """The best posture near ``seed`` (the previous key's posture keeps a movement continuous).
+
+        ``rotation`` None: the position alone (an arm without a hand has no palm to orient)."""
         best_q, best_cost = self._solve_from(self.rest if seed is None else seed, position, rotation)
         pose = self.pose(best_q, position, rotation)
         if seed is None or pose.orientation_error > math.radians(10) or pose.position_error > 0.005:
@@ -124,10 +120,10 @@ class ArmPoser:
             pose = self.pose(best_q, position, rotation)
         return pose
 
-    def pose(self, q: F64, position: F64, rotation: F64) -> ArmPose:
+    def pose(self, q: F64, position: F64, rotation: F64 | None) -> ArmPose:
         ej = kinematics.end_jacobian(self.chain, q, self.root)
         return ArmPose(
             q,
             float(np.linalg.norm(ej.position - position)),
-            float(np.linalg.norm(rotation_vector(ej.rotation @ rotation.T))),
+            0.0 if rotation is None else float(np.linalg.norm(rotation_vector(ej.rotation @ rotation.T))),
         )

@@ -530,6 +530,9 @@ class Compiler:
         self._posers: dict[str, ArmPoser] = {}
         self._asked: dict[Side, tuple[str, Span]] = {}
         self._asked_for: dict[Side, tuple[str, Span]] = {}
+        self._dropped: set[tuple[str, str, int, int]] = set()
+        """(arm, file, line, col) of the statements reported left out, or out of reach."""
+        self._short: set[tuple[str, str, int, int]] = set()
 
     # -- hand states
 
@@ -697,6 +700,7 @@ class Compiler:
             st = states[actual(side)]
             starts[side] = st.mirrored() if flip else st
             plans[side] = self._hand_plan(g, side, starts[side], tempo / perf.slower[1])
+            self._report_dropped(g, side, self.space.sides[actual(side)])
             self._asked_for[side] = self._asked[side]
         self._follow(g, plans)
         if g.hands == "both" and g.two_hand == "alternating" and plans["right"][1]:
@@ -856,9 +860,9 @@ class Compiler:
         return self._posers[hs.arm]
 
     def _solve_postures(self, hs: HandSide, keys: list[Key]) -> None:
-        """Each arm key's joint angles, solved near the previous key's (a movement stays continuous)."""
-        if hs.palm_local is None:
-            return
+        """Each arm key's joint angles, solved near the previous key's (a movement stays continuous);
+        for the position alone on an arm without a palm to orient (the statements that turn the
+        hand were reported left out, :meth:`Compiler._report_dropped`)."""
         poser = self._poser(hs)
         q: F64 | None = None
         for k in keys:
@@ -868,7 +872,8 @@ class Compiler:
             elif k.dwell and q is not None:
                 k.angles = q
             else:
-                pose = poser.solve(k.state.position, hs.orientation(k.state.palm, k.state.fingers), q)
+                rotation = None if hs.palm_local is None else hs.orientation(k.state.palm, k.state.fingers)
+                pose = poser.solve(k.state.position, rotation, q)
                 k.orientation_error, k.position_error = pose.orientation_error, pose.position_error
                 k.angles = pose.angles
                 self._posture_warnings(hs, k)
@@ -879,8 +884,6 @@ class Compiler:
         postures, with the positions those postures put the hand at: the position and the angle
         tracks then agree all the way (blended separately they part mid-way, and the lagging
         joints snap at the end)."""
-        if hs.palm_local is None:
-            return keys
         chain, root = self._poser(hs).chain, self._poser(hs).root
         # the model starts from the rest pose: the first move starts there
         start_pose = replace(keys[0], angles=chain.rest.copy()) if keys else None
@@ -939,10 +942,45 @@ class Compiler:
                 f"{head} {what} is out of {hs.arm}'s joint ranges at that place; "
                 f"the nearest posture is {math.degrees(k.orientation_error):.0f} deg off"
             )
-        if k.position_error > POSITION_WARNING:
+        reach = (hs.arm, k.span.source.path, k.span.line, k.span.col) if k.span is not None else None
+        if k.position_error > POSITION_WARNING and reach not in self._short:  # once a statement
+            if reach is not None:
+                self._short.add(reach)
+            with_what = "" if hs.palm_local is None else f" with {what}"
             self.warnings.append(
-                f"{head} place is out of reach with {what}; it stops {100 * k.position_error:.1f} cm short"
+                f"{head} place is out of reach{with_what}; it stops {100 * k.position_error:.1f} cm short"
             )
+
+    def _report_dropped(self, g: Gesture, side: Side, hs: HandSide) -> None:
+        """A warning at each statement of ``g`` that ``side``'s arm cannot perform: a handshape
+        without a hand chain, a palm or finger direction without a palm (the position is kept)."""
+        if hs.palm_local is not None:
+            return
+        if hs.hand is None:
+            lacks = f"{hs.arm} has no hand chain ({side}_hand)"
+        else:
+            lacks = f"{hs.hand} has no finger flexion joints to tell its palm's direction"
+        orienting = ("palm", "fingers", *V.WRIST_MOVES)
+        written: list[tuple[str, Span | None]] = [
+            (p.kind, p.span) for p in g.postures if p.hand in (None, "both", side)
+        ]
+        written += [(step.kind, step.span) for step, _ in _steps_for(g.steps, side, None)]
+        for kind, span in written:
+            if span is None or not (
+                kind in orienting or kind == "point" or (kind == "shape" and hs.hand is None)
+            ):
+                continue
+            if (hs.arm, span.source.path, span.line, span.col) in self._dropped:
+                continue
+            self._dropped.add((hs.arm, span.source.path, span.line, span.col))
+            text = span.source.line_text(span.line).strip()
+            if kind == "point":
+                what = f"'{text}' moves the arm, but the fingers' direction is left out"
+            elif kind in V.WRIST_MOVES:
+                what = f"'{text}' is left out (the arm holds its place for the step's time)"
+            else:
+                what = f"'{text}' is left out"
+            self.warnings.append(f"{span.where}: gesture {g.name!r}: {lacks}: {what}")
 
 
 _KEEPS_ORIENTATION = ("straight", "arc", "circle", "zigzag", "wave", "to")
