@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import Field, ValidationError, model_validator
+from pydantic import AfterValidator, BeforeValidator, Field, ValidationError, model_validator
 
 from smhw.bundled import referenced, resolve_config
 from smhw.model import kinematics
@@ -26,16 +26,69 @@ from smhw.model.rotations import rpy_matrix, transform
 from smhw.tomlconf import ARRAY, INTEGER, KeyPath, Table, TomlFile, load
 
 Finite = Annotated[float, Field(allow_inf_nan=False)]
-Vec3 = Annotated[tuple[Finite, Finite, Finite], ARRAY]
-Pair = Annotated[tuple[Finite, Finite], ARRAY]
+
+
+def _numbers(n: int, what: str) -> BeforeValidator:
+    """Refuse anything but an array of ``n`` values, saying what they are (pydantic's own message
+    for a tuple field reads "axis[2]: required key is missing" or "Input should be a valid tuple")."""
+
+    def check(value: Any) -> Any:
+        if not isinstance(value, list | tuple) or len(value) != n:
+            raise ValueError(f"needs {n} numbers {what}")
+        return value
+
+    return BeforeValidator(check)
+
+
 SCHEMA_VERSION = 1
+MAX_RADIANS = 2 * math.pi
+"""A radian field holding a larger angle is refused: a revolute joint's limits, its rest and an
+origin's rpy all fit in one turn, so 90 or 150 there is a value in degrees by mistake."""
+MAX_REACH = 10.0
+"""m: the longest chain a body may have. Human-scale bodies and puppets reach under 2 m; 10 m leaves
+room for large installations, while lengths in mm by mistake (180 for 0.18) give 100 m and more."""
+
+
+def radians_problem(values: Any, deg_field: str | None) -> str | None:
+    """Why angles in a radian field look like degrees (beyond one turn), with the fix; None if not."""
+    vals = [values] if isinstance(values, int | float) else list(values)
+    if all(abs(v) <= MAX_RADIANS for v in vals):
+        return None
+    shown = ", ".join(f"{v:g}" for v in vals)
+    shown = shown if isinstance(values, int | float) else f"[{shown}]"
+    fix = (
+        f"for degrees write {deg_field} = {shown}"
+        if deg_field
+        else "in rad that is [" + ", ".join(f"{math.radians(v):.4g}" for v in vals) + "]"
+    )
+    return f"{shown} is more than a turn (2 pi): this field is in rad, so it looks like degrees; {fix}"
+
+
+def _radians(deg_field: str | None) -> AfterValidator:
+    def check(value: Any) -> Any:
+        problem = radians_problem(value, deg_field)
+        if problem:
+            raise ValueError(problem)
+        return value
+
+    return AfterValidator(check)
+
+
+Xyz = Annotated[tuple[Finite, Finite, Finite], ARRAY, _numbers(3, "[x, y, z] (m, or statures)")]
+Rpy = Annotated[tuple[Finite, Finite, Finite], ARRAY, _numbers(3, "[roll, pitch, yaw] (rad)"), _radians(None)]
+Axis = Annotated[
+    tuple[Finite, Finite, Finite], ARRAY, _numbers(3, "[x, y, z]: a direction, e.g. axis = [0, 0, 1]")
+]
+Pair = Annotated[tuple[Finite, Finite], ARRAY, _numbers(2, "[min, max]")]
+Limits = Annotated[Pair, _radians("limits_deg")]
+Rest = Annotated[Finite, _radians("rest_deg")]
 
 
 class OriginSpec(Table):
     """A fixed transform: translation ``xyz`` (length unit of the file) then URDF ``rpy`` (rad)."""
 
-    xyz: Vec3 = (0.0, 0.0, 0.0)
-    rpy: Vec3 = (0.0, 0.0, 0.0)
+    xyz: Xyz = (0.0, 0.0, 0.0)
+    rpy: Rpy = (0.0, 0.0, 0.0)
 
 
 class JointSpec(Table):
@@ -45,10 +98,10 @@ class JointSpec(Table):
     parent: str | None = None
     """Joint this one hangs from; default the previous joint; ``"root"`` for the chain's base frame."""
     origin: OriginSpec = OriginSpec()
-    axis: Vec3
-    limits: Pair | None = None
+    axis: Axis
+    limits: Limits | None = None
     limits_deg: Pair | None = None
-    rest: Finite | None = None
+    rest: Rest | None = None
     rest_deg: Finite | None = None
 
     @model_validator(mode="after")
@@ -75,13 +128,13 @@ class EndSpec(Table):
     """The chain's end point: a point ``xyz`` in the frame of ``joint`` (default the last joint)."""
 
     joint: str | None = None
-    xyz: Vec3 = (0.0, 0.0, 0.0)
+    xyz: Xyz = (0.0, 0.0, 0.0)
 
 
 class UrdfJointOverride(Table):
-    limits: Pair | None = None
+    limits: Limits | None = None
     limits_deg: Pair | None = None
-    rest: Finite | None = None
+    rest: Rest | None = None
     rest_deg: Finite | None = None
 
 
@@ -199,6 +252,14 @@ def _joints_from_specs(
         if lo > hi:
             raise file.error(
                 [*jw, key], f"joint {js.name!r}: min limit is above max limit ({lo:.4g} > {hi:.4g} rad)"
+            )
+        if lo == hi:
+            shown = js.limits if js.limits is not None else js.limits_deg
+            assert shown is not None
+            raise file.error(
+                [*jw, key],
+                f"joint {js.name!r}: {key} = [{shown[0]:g}, {shown[1]:g}] leaves it no range: give min < max "
+                "(a joint that must not move is a fixed offset: fold it into the next joint's origin)",
             )
         if js.parent is None:
             parent = i - 1
@@ -399,8 +460,19 @@ def _parse_root(
     if root == "body":
         return None, -1
     chain_name, _, joint_name = root.partition(".")
+    if chain_name == where[-1]:
+        raise file.error(
+            [*where, "root"],
+            f'root {root!r} names this chain itself: a chain hangs from "body" or from a joint of '
+            'another chain, as "<chain>.<joint>"',
+        )
     if chain_name not in chains:
-        raise file.error([*where, "root"], f"root {root!r}: no chain {chain_name!r} defined before this one")
+        defined = ", ".join(chains) if chains else "none"
+        raise file.error(
+            [*where, "root"],
+            f"root {root!r}: no chain {chain_name!r} defined before this one (chains are read in "
+            f'file order; defined so far: {defined}); give "<chain>.<joint>" or "body"',
+        )
     parent = chains[chain_name]
     if joint_name not in parent.joint_names:
         raise file.error(

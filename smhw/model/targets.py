@@ -29,6 +29,7 @@ from pydantic import Field, field_validator, model_validator
 from smhw.errors import ConfigError
 from smhw.fileio import atomic_write_text
 from smhw.model.chains import Body, Joint
+from smhw.model.config import radians_problem
 from smhw.model.rotations import matrix_quat, rpy_matrix
 from smhw.tomlconf import INTEGER, KeyPath, Table, TomlFile, load, loads
 
@@ -248,7 +249,12 @@ class _Orientation(Table):
     @field_validator("rpy")
     @classmethod
     def _rpy3(cls, v: list[float] | None) -> list[float] | None:
-        return None if v is None else _count(v, 3, "[roll, pitch, yaw] in rad")
+        if v is None:
+            return None
+        problem = radians_problem(_count(v, 3, "[roll, pitch, yaw] in rad"), None)
+        if problem:
+            raise ValueError(problem + " (or give quat = [w, x, y, z])")
+        return v
 
     @field_validator("quat")
     @classmethod

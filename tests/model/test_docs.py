@@ -30,3 +30,14 @@ def test_the_docs_give_the_blend_window_the_code_has() -> None:
         )
         assert said, doc
         assert all((a or b) == str(WINDOW) for a, b in said), (doc, said)
+
+
+def test_the_body_config_example_loads(tmp_path: Path) -> None:
+    from smhw.model.config import load_body
+
+    section = DOC.read_text().split("## Body configs", 1)[1]
+    example = re.findall(r"```toml\n(.*?)```", section, flags=re.S)[0]
+    (tmp_path / "body.toml").write_text(example)
+    body = load_body(tmp_path / "body.toml")
+    assert body.chain_names == ("right_arm", "left_arm")
+    assert body.chain("right_arm").loop.filter_frequency == 25
