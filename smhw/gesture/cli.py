@@ -70,10 +70,11 @@ def check_target_output(output: str, inputs: dict[str, Path]) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from smhw.gesture.library import compile_score
+    from smhw.gesture.library import check_lexicon_dirs, compile_score
     from smhw.model.config import load_body
     from smhw.model.targets import dumps_targets, save_targets
 
+    check_lexicon_dirs(args.lexicon, key="--lexicon")
     config = config_path(args.config)
     files = [Path(g) for g in args.gestures]  # always files here, whatever their suffix
     if args.output:

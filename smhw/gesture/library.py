@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import contextlib
 import difflib
+import math
+import numbers
 import tomllib
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -234,12 +236,48 @@ def _source(path_or_text: str | Path, search_path: Sequence[Path] = ()) -> tuple
     return Source("<gesture>", str(path_or_text)), None
 
 
+MIN_JOINT_SPEED = 0.5
+"""rad/s: the lowest joint-speed budget taken. The default (4.5) already stretches fast phases;
+below 0.5 a gesture stretches to about ten times its written length and beyond, and the model run
+that measures it grows with it (1e-6 asked for 887 GiB). None keeps the written timing."""
+
+
+def check_joint_speed(joint_speed: float | None) -> None:
+    """``joint_speed`` is None or a finite number of rad/s, at least :data:`MIN_JOINT_SPEED`."""
+    if joint_speed is None:
+        return
+    if isinstance(joint_speed, bool) or not isinstance(joint_speed, numbers.Real):
+        raise ConfigError(f"must be a number of rad/s or None (got {joint_speed!r})", key="joint_speed")
+    if not math.isfinite(joint_speed):
+        raise ConfigError(f"must be a finite number of rad/s or None (got {joint_speed})", key="joint_speed")
+    if joint_speed < MIN_JOINT_SPEED:
+        raise ConfigError(
+            f"{joint_speed} rad/s: the budget must be at least {MIN_JOINT_SPEED} rad/s (the default is "
+            f"{MAX_JOINT_SPEED}; below {MIN_JOINT_SPEED} a gesture stretches to ten times its length and "
+            "more); None keeps the written timing",
+            key="joint_speed",
+        )
+
+
+def check_lexicon_dirs(
+    search_path: str | Path | Sequence[str | Path], key: str = "search_path"
+) -> list[Path]:
+    """The lexicon directories (a single path is one directory); an error under ``key`` (the
+    caller's name for them: ``search_path`` in Python, ``--lexicon`` on the command line) for one
+    that is not a directory."""
+    dirs = [Path(search_path)] if isinstance(search_path, str | Path) else [Path(d) for d in search_path]
+    for d in dirs:
+        if not d.is_dir():
+            raise ConfigError(f"{d}: no such lexicon directory", key=key)
+    return dirs
+
+
 def compile_score(
     sources: str | Path | Sequence[str | Path],
     body: Body,
     *,
     dominant: Literal["right", "left"] = "right",
-    search_path: Sequence[str | Path] = (),
+    search_path: str | Path | Sequence[str | Path] = (),
     joint_speed: float | None = MAX_JOINT_SPEED,
 ) -> Score:
     """Compile gesture files (paths ending in .gesture, or gesture text) for ``body``.
@@ -247,15 +285,18 @@ def compile_score(
     Several sources are performed one after the other, as one utterance. ``joint_speed`` (rad/s)
     is the arm joints' speed budget: phases that would exceed it are slowed down
     (:mod:`smhw.gesture.pace`); None keeps the written timing (a stroke the model cannot follow is
-    still stretched, :mod:`smhw.gesture.follow`).
+    still stretched, :mod:`smhw.gesture.follow`), at least :data:`MIN_JOINT_SPEED`.
+    ``search_path``: lexicon directories (one path, or several), looked in after the file's own.
+    ``dominant``: ``"left"`` mirrors the gesture for a left-handed signer.
     """
     items = [sources] if isinstance(sources, str | Path) else list(sources)
     if not items:
         raise ConfigError("no gesture file to compile")
-    for d in search_path:
-        if not Path(d).is_dir():
-            raise ConfigError(f"{d}: no such lexicon directory", key="--lexicon")
-    lib = Library([Path(p) for p in search_path])
+    if dominant not in ("right", "left"):
+        raise ConfigError(f"must be 'right' or 'left' (got {dominant!r})", key="dominant")
+    check_joint_speed(joint_speed)
+    dirs = check_lexicon_dirs(search_path, key="search_path")
+    lib = Library(dirs)
     perfs: list[Performance] = []
     for item in items:
         source, path = _source(item, lib.search_path)
@@ -275,7 +316,7 @@ def compile_gesture(
     body: Body,
     *,
     dominant: Literal["right", "left"] = "right",
-    search_path: Sequence[str | Path] = (),
+    search_path: str | Path | Sequence[str | Path] = (),
     joint_speed: float | None = MAX_JOINT_SPEED,
 ) -> list[Target]:
     """The target list of a gesture file for ``body``: what ``smhw generate``/``smhw play`` run."""

@@ -5,7 +5,7 @@ The grammar (docs/gestures.md has the full reference with examples)::
     file       := { 'import' STRING | handshape | gesture | utterance }
     handshape  := 'handshape' NAME [STRING] ':' { 'like' SHAPE | FINGER STATE | 'spread' | 'together' }
     gesture    := 'gesture' NAME [STRING] ':' { setting | posture | HAND ':' {posture} | phase | sync }
-    setting    := 'hands' ('right'|'left'|'both') [TWO_HAND] | 'tempo' NUMBER
+    setting    := 'hands' (SIDE|'both') [TWO_HAND] | 'tempo' NUMBER
                 | 'style' ('crisp'|'smooth'|'fluid')
     posture    := [HAND] ('shape' SHAPE | 'palm' DIR | 'fingers' DIR | 'at' LOCATION)
     phase      := 'prep' DUR | 'hold' ['before'] DUR | 'retract' (DUR | 'none') | 'stroke' [DUR] ':' {step}
@@ -14,7 +14,8 @@ The grammar (docs/gestures.md has the full reference with examples)::
     utterance  := 'utterance' [NAME] ':' { NAME ['tempo' NUMBER] ['dominant' SIDE] | 'pause' DUR | 'rest' }
 
 Words are case-insensitive except gesture names. A gesture is written for a right-handed signer
-(``dominant`` is another name for ``right``); an utterance entry ``NAME dominant left`` or the
+(``dominant`` and ``nondominant`` are other names for ``right`` and ``left``, as a ``hands``
+setting and as a posture's or step's hand); an utterance entry ``NAME dominant left`` or the
 compiler's ``dominant="left"`` mirrors it.
 """
 
@@ -410,8 +411,10 @@ class _Parser:
                 else:
                     seen[key] = kw_tok.span.line
             if kw == "hands":
-                w = self.word("right, left or both")
-                hands = self.choose(w, ("right", "left", "both"), {"one": "right"}, "hands setting")
+                w = self.word("right, left, both, dominant or nondominant")
+                hands = _canon_hand(
+                    self.choose(w, V.HANDS, {"one": "right", **V.HAND_ALIASES}, "hands setting")
+                )
                 two = g.two_hand
                 if not self.at_end_of_line():
                     t2 = self.word("mirrored, symmetric or alternating")
@@ -420,7 +423,7 @@ class _Parser:
                             f"'{t2.text}' applies to two-handed gestures", "write hands both " + t2.text
                         )
                     two = self.choose(t2, V.TWO_HAND, {}, "two-hand relation")
-                g = replace(g, hands=cast(Hand, hands), two_hand=two)
+                g = replace(g, hands=hands, two_hand=two)
             elif kw == "tempo":
                 n = self.number("a tempo (1 = normal speed, 2 = twice as fast)")
                 value = self.unitless(n, "tempo")

@@ -66,9 +66,11 @@ def run_preview(args: argparse.Namespace) -> int:
     from smhw.errors import ConfigError
     from smhw.fileio import refuse_overwriting
     from smhw.gesture.cli import config_path
+    from smhw.gesture.library import check_lexicon_dirs
     from smhw.model.config import load_body
     from smhw.viz.preview import preview
 
+    check_lexicon_dirs(args.lexicon, key="--lexicon")
     if not 1 <= args.fps <= 60:
         raise ConfigError(f"must be 1-60 frames per second (got {args.fps})", key="--fps")
     config = config_path(args.config)

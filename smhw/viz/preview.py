@@ -112,7 +112,7 @@ def preview(
     *,
     fps: float = 15.0,
     dominant: Literal["right", "left"] = "right",
-    search_path: Sequence[str | Path] = (),
+    search_path: str | Path | Sequence[str | Path] = (),
 ) -> Path:
     """Render gesture file(s) performed by ``body`` to ``out`` (.gif: animation, .png: key frames)."""
     path = Path(out)
