@@ -19,7 +19,7 @@ from smhw.runtime.checks import (
 from smhw.runtime.clock import Clock, MonotonicClock, VirtualClock
 from smhw.runtime.config import Puppet, Servo, load_puppet
 from smhw.runtime.jointmap import GoalLimiter, JointMap
-from smhw.runtime.session import CycleHook, CycleInfo, PlayResult, ServoReport, Session, play
+from smhw.runtime.session import CycleHook, CycleInfo, PlayResult, ServoReport, Session, SessionError, play
 from smhw.runtime.watchdog import FaultEvent
 
 __all__ = [
@@ -39,6 +39,7 @@ __all__ = [
     "Servo",
     "ServoReport",
     "Session",
+    "SessionError",
     "StartupError",
     "StartupInterrupted",
     "VirtualClock",

@@ -10,6 +10,9 @@ the same timing as parallel buses and keeps every run identical.
 
 from __future__ import annotations
 
+import difflib
+import math
+import operator
 import queue
 import threading
 from collections.abc import Callable, Mapping, Sequence
@@ -87,13 +90,15 @@ def simulated_buses(
 
     if faults:
         check_servo_ids(faults, {name: [s.id for s in puppet.on_bus(name)] for name in puppet.buses})
+    seed = seed_number(seed)
+    start_angles = _start_angles(puppet, start_angles)
 
     out: dict[str, SimBus] = {}
     for bus_name, spec in puppet.buses.items():
         members = puppet.on_bus(bus_name)
         servos = []
         for s in members:
-            angle = (start_angles or {}).get(s.name, rest_angle(puppet, s))
+            angle = start_angles.get(s.name, rest_angle(puppet, s))
             ticks = _inside(s, s.calibration.ticks(angle))  # the Present Position to start at
             registers = {s.model.roles["return_delay_time"]: 0}
             if puppet.calibrated:
@@ -106,6 +111,40 @@ def simulated_buses(
         spec_faults = faults.get(bus_name, "") if isinstance(faults, Mapping) else (faults or "")
         sim_spec = SimBusSpec(servos, baud=spec.baud, faults=spec_faults, seed=seed)
         out[bus_name] = build_bus(sim_spec, clock=SimClock(), name=bus_name)
+    return out
+
+
+def seed_number(seed: object, key: str = "seed") -> int:
+    """A random seed as an int: any integer (a numpy one too), not a float or a bool."""
+    if isinstance(seed, bool):
+        raise ConfigError(f"must be an integer, not {seed!r}", key=key)
+    try:
+        return operator.index(seed)  # type: ignore[arg-type]
+    except TypeError:
+        raise ConfigError(f"must be an integer, not {seed!r}", key=key) from None
+
+
+def _start_angles(puppet: Puppet, given: Mapping[str, float] | None) -> dict[str, float]:
+    """``start_angles`` checked: servo names of the puppet, finite angles (rad)."""
+    out: dict[str, float] = {}
+    names = [s.name for s in puppet.servos]
+    for name, angle in (given or {}).items():
+        if name not in names:
+            close = difflib.get_close_matches(str(name), names, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise ConfigError(
+                f"{puppet.name} has no servo {name!r}{hint}; its servos are {', '.join(names)}",
+                key="start_angles",
+            )
+        try:
+            value = float(angle)
+        except (TypeError, ValueError):
+            value = math.nan
+        if not math.isfinite(value):
+            raise ConfigError(
+                f"{name}: must be a finite servo angle in rad, not {angle!r}", key="start_angles"
+            )
+        out[name] = value
     return out
 
 

@@ -26,7 +26,7 @@ import math
 import signal
 import threading
 import time
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import FrameType
@@ -38,7 +38,9 @@ from numpy.typing import NDArray
 from smhw.drivers import BusError, CorruptReplyError, GroupRead, NoReplyError, PortError, TorqueError
 from smhw.drivers.results import ServoHealth
 from smhw.errors import ConfigError, SmhwError
+from smhw.fileio import check_output, refuse_recording_over
 from smhw.model.chains import Body
+from smhw.model.config import body_inputs
 from smhw.model.controller import Controller
 from smhw.model.generate import check_default_length, default_duration
 from smhw.model.recording import RecordingError
@@ -63,10 +65,11 @@ from smhw.runtime.config import RATE_MAX, RATE_MIN, Policy, Puppet
 from smhw.runtime.gcpause import GcPacer
 from smhw.runtime.jointmap import GoalLimiter, JointMap, Ramp, ramp_duration
 from smhw.runtime.loop import Ticker, TimingSummary
-from smhw.runtime.recording import RuntimeRecorder
+from smhw.runtime.recording import RuntimeRecorder, runtime_columns
 from smhw.runtime.settings import apply_return_delay
 from smhw.runtime.slowreads import SLOW_GUARD, Recent, SlowQueue, due_slot, fold_runs, slow_schedule
 from smhw.runtime.watchdog import TEMPERATURE_MARGIN, FaultEvent, Thresholds, Watchdog
+from smhw.sim.clock import VirtualClock as SimClock
 
 log = logging.getLogger("smhw.runtime")
 
@@ -74,6 +77,15 @@ F64 = NDArray[np.float64]
 BOOL = NDArray[np.bool_]
 Phase = Literal["ramp-in", "show", "ramp-out", "done"]
 StopReason = Literal["finished", "interrupted", "fault", "recording", "error"]
+STOP_REQUESTS: tuple[StopReason, ...] = ("finished", "interrupted", "fault", "recording")
+"""The reasons :meth:`Session.request_stop` takes ("error" is the runtime's own: an exception)."""
+
+
+class SessionError(SmhwError):
+    """A Session used out of order: run before start, a second run, use after close."""
+
+
+ONE_SHOW = "a Session runs one show: make a new Session"
 
 PRESENT_READ_TRIES = 3
 START_RETRIES = 4
@@ -243,7 +255,8 @@ class Session:
         self.rate = float(rate if rate is not None else self.spec.rate)
         if not (math.isfinite(self.rate) and RATE_MIN <= self.rate <= RATE_MAX):
             raise ConfigError(
-                f"the cycle rate must be within {RATE_MIN:g}..{RATE_MAX:g} Hz, not {rate}", key="--rate"
+                f"the cycle rate must be within {RATE_MIN:g}..{RATE_MAX:g} Hz, not {rate}",
+                key="--rate",
             )
         self.dt = 1.0 / self.rate
         self.priority = self.spec.priority if priority is None else priority
@@ -257,6 +270,15 @@ class Session:
         self.priority_used = 0
         """The real-time priority the loop ran at (0: the normal scheduler, or not run yet)."""
         self.checks = list(STARTUP_CHECKS if checks is None else checks)
+        check_pace(pace)
+        if clock is not None and not isinstance(clock, Clock):  # checked before any torque is on
+            raise ConfigError(
+                "must be a smhw.runtime.Clock (realtime, now, sleep_until, sync): "
+                "smhw.runtime.MonotonicClock, smhw.runtime.VirtualClock, or None (the buses choose), not "
+                f"{type(clock).__module__}.{type(clock).__qualname__}"
+                + (", a simulated bus's own clock" if isinstance(clock, SimClock) else ""),
+                key="clock",
+            )
         self.jmap = JointMap(self.body, puppet.servos)
         self.limiter = GoalLimiter(self.jmap)
         n = len(self.jmap)
@@ -357,6 +379,8 @@ class Session:
         self._show_started = False
         self.duration = 0.0
         self._closed = False
+        self._ran = False
+        """run() was called (a Session runs one show)."""
 
     def _live_on(self, link: Link) -> _Live:
         pairs = tuple((i, sid) for i, sid in zip(link.servos, link.ids, strict=True) if self.active[i])
@@ -398,7 +422,14 @@ class Session:
         return self.ticker.deadline(self.ticker.k + 1) - self.clock.now()
 
     def request_stop(self, reason: StopReason = "interrupted") -> None:
-        """End the show at the next cycle with the stop policy (a fault: with the fault policy)."""
+        """End the show at the next cycle with the stop policy (a fault: with the fault policy).
+
+        ``reason`` (one of :data:`STOP_REQUESTS`) is the result's ``reason``; the first request wins."""
+        if reason not in STOP_REQUESTS:
+            raise SmhwError(
+                "request_stop: the reason must be one of "
+                f"{', '.join(map(repr, STOP_REQUESTS))}, not {reason!r}"
+            )
         if self._stop_request is None:
             self._stop_request = reason
 
@@ -426,6 +457,10 @@ class Session:
 
     def start(self) -> None:
         """Steps 1-2 of the lifecycle: identity, checks, present pose, torque on (or StartupError)."""
+        if self._closed:
+            raise SessionError(f"this Session is closed; {ONE_SHOW}")
+        if self._started or self._ran:
+            raise SessionError(f"this Session has started already; {ONE_SHOW}")
         puppet = self.puppet
         for link in self._links:  # no deadline yet: a reply lost on a noisy bus is asked again
             link.bus.retries = max(link.retries, START_RETRIES)
@@ -572,22 +607,30 @@ class Session:
 
     def run(
         self,
-        targets: Sequence[Target],
+        targets: Iterable[Target],
         *,
         duration: float | None = None,
         record: str | Path | None = None,
         progress: Callable[[Session, float, float], None] | None = None,
         hooks: Sequence[CycleHook] = (),
     ) -> None:
-        """Ramp in, play ``targets`` for ``duration`` s (default: :func:`default_duration`, as
-        generate), stop per policy."""
+        """Ramp in, play ``targets`` (any iterable, taken once) for ``duration`` s (default:
+        :func:`default_duration`, as generate), stop per policy. Once per Session, after
+        :meth:`start`; whatever goes wrong from here on ends torque-safe."""
+        if self._closed:
+            raise SessionError(f"this Session is closed; {ONE_SHOW}")
+        if self._ran:
+            raise SessionError(f"this Session has run its show already; {ONE_SHOW}")
         if not self._started:
-            raise RuntimeError("start() first")
-        pacer = GcPacer(self.clock.realtime)
-        scheduling = RealtimeScheduling(0 if self._virtual else self.priority)
+            raise SessionError("start() the Session first: it checks the servos and turns torque on")
+        self._ran = True
+        pacer: GcPacer | None = None
+        scheduling: RealtimeScheduling | None = None
         try:
+            pacer = GcPacer(self.clock.realtime)
+            scheduling = RealtimeScheduling(0 if self._virtual else self.priority)
             check_duration(duration, self.clock)  # torque is on: a refusal must end torque-safe too
-            self._prepare(targets, duration, record, hooks)
+            self._prepare(list(targets), duration, record, hooks)
             pacer.begin()
             scheduling.begin([threading.get_native_id(), *self.lockstep.thread_ids()])
             if scheduling.refused:
@@ -612,8 +655,10 @@ class Session:
                 self._safe_end()
             raise
         finally:
-            scheduling.end()
-            pacer.end()
+            if scheduling is not None:
+                scheduling.end()
+            if pacer is not None:
+                pacer.end()
             self.ticker.finish()
             if self.watchdog is not None:
                 self.watchdog.log_new()  # failures of the last cycle's write or the ending
@@ -634,9 +679,11 @@ class Session:
         ctl.add(targets)
         self.duration = default_duration(targets, body=self.body) if duration is None else float(duration)
         self.hooks = list(hooks)
-        extra = [c for h in self.hooks for c in h.columns]
+        extra = hook_columns(self.body, self.hooks)
         self.recorder = None
         if record is not None:  # a virtual joint's measured cells stay empty: no servo drives it
+            check_output(record)
+            refuse_recording_over(record, recording_inputs(self.puppet), key="record")
             self.recorder = RuntimeRecorder(record, self.body, extra, driven=self.jmap.driven)
         s_present = self.jmap.angles(self.limiter.last.astype(float))
         q_present = self._clip(
@@ -751,12 +798,7 @@ class Session:
             shown = np.where(self._joint_fresh(), q_meas, np.nan)
             info = CycleInfo(t, self.ticker.k, ctl, shown, self)
             for h in self.hooks:
-                out = list(h(info))
-                if len(out) != len(h.columns):
-                    raise ValueError(
-                        f"cycle hook {h!r} returned {len(out)} values for {len(h.columns)} columns"
-                    )
-                values += [float(v) for v in out]
+                values += _hook_values(h, h(info))
         ctl.advance(max(t, ctl.t))
         return values
 
@@ -1112,6 +1154,8 @@ class Session:
         return row
 
     def result(self, wall: float) -> PlayResult:
+        """The run's summary (after :meth:`run`, or a failed one); ``wall``: the s it took, as the
+        caller measured it (:func:`play` from before the buses opened to after they closed)."""
         wd = self.watchdog
         events = tuple(wd.events) if wd is not None else ()
         by_servo = {e.servo: e for e in events}
@@ -1174,18 +1218,85 @@ class Session:
             self._torque_off_all(self._links)
 
     def close(self) -> None:
-        """Close the ports (torque is left as the policy set it)."""
+        """Close the ports. Torque is left as the show's end set it (its policy); a Session
+        started whose show did not end (never run, or an error) turns torque off first."""
         if self._closed:
             return
         self._closed = True
+        if self._started and self.phase != "done":
+            with contextlib.suppress(Exception):
+                self._safe_end()
         self.lockstep.close()
         for link in self._links:
             with contextlib.suppress(Exception):
                 link.close()
 
+    def __enter__(self) -> Session:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
     @property
     def links(self) -> list[Link]:
         return list(self._links)
+
+
+def recording_inputs(puppet: Puppet) -> dict[str, Path]:
+    """The files a show on ``puppet`` reads that its recording must not replace: the puppet config,
+    every body config it is built on (``base = ...``), the calibration file."""
+    inputs = body_inputs(puppet.body, "the puppet config")
+    if puppet.path not in inputs.values():
+        inputs.setdefault("the puppet config", puppet.path)
+    if puppet.calibration_source not in ("config", "default"):
+        inputs["the calibration"] = Path(puppet.calibration_source)
+    return inputs
+
+
+def hook_columns(body: Body, hooks: Sequence[CycleHook]) -> list[str]:
+    """The recording columns the cycle hooks add, checked before the show: each hook has
+    ``columns``, a sequence of names (not one string), none taken by the recording or another hook."""
+    taken = set(runtime_columns(body))
+    out: list[str] = []
+    for h in hooks:
+        if not callable(h):
+            raise SmhwError(f"cycle hook {h!r} is not callable: a hook is called with a CycleInfo each cycle")
+        columns = getattr(h, "columns", None)
+        if columns is None:
+            raise SmhwError(
+                f"cycle hook {h!r} has no 'columns': give it columns = () (no recording columns) or the "
+                "names of the values it returns"
+            )
+        if isinstance(columns, str | bytes) or not all(isinstance(c, str) for c in columns):
+            raise SmhwError(
+                f"cycle hook {h!r}: columns must be a sequence of column names (a tuple of str), "
+                f"not {columns!r}"
+            )
+        for c in columns:
+            if c in taken:
+                raise SmhwError(
+                    f"cycle hook {h!r}: column {c!r} is taken already "
+                    + ("by another hook" if c in out else "by the recording")
+                    + "; give it another name"
+                )
+            taken.add(c)
+            out.append(c)
+    return out
+
+
+def _hook_values(hook: CycleHook, values: object) -> list[float]:
+    """What a hook returned, as its columns' numbers (an SmhwError naming the hook otherwise)."""
+    n = len(hook.columns)
+    want = f"one number per column ({n}: {', '.join(hook.columns)})" if n else "() (it has no columns)"
+    if values is None or isinstance(values, str | bytes):
+        raise SmhwError(f"cycle hook {hook!r} returned {values!r}; it must return {want}")
+    try:
+        out = [float(v) for v in values]  # type: ignore[attr-defined]
+    except (TypeError, ValueError) as exc:
+        raise SmhwError(f"cycle hook {hook!r} returned {values!r} ({exc}); it must return {want}") from None
+    if len(out) != n:
+        raise SmhwError(f"cycle hook {hook!r} returned {len(out)} values; it must return {want}")
+    return out
 
 
 def _due_table(every: int, slots: int) -> list[int | None]:
@@ -1205,6 +1316,18 @@ def warm_up(body: Body, targets: Sequence[Target]) -> None:
     scratch.record_row()
 
 
+def check_pace(pace: float) -> None:
+    """``pace``: 0 (as fast as the simulation goes) or > 0 (1: real time)."""
+    try:
+        ok = math.isfinite(pace) and pace >= 0
+    except TypeError:
+        ok = False
+    if not ok:
+        raise ConfigError(
+            f"must be 0 (as fast as it goes) or a positive speed-up (1: real time), not {pace!r}", key="pace"
+        )
+
+
 def check_duration(duration: float | None, clock: Clock | None = None) -> None:
     """A show length is at least 0 s, or infinite (until stopped) where waiting takes real time
     (checked when ``clock`` is given)."""
@@ -1213,7 +1336,8 @@ def check_duration(duration: float | None, clock: Clock | None = None) -> None:
     d = float(duration)
     if math.isnan(d) or d < 0:
         raise ConfigError(
-            f"the show length must be at least 0 s (inf: until stopped), not {duration}", key="--duration"
+            f"the show length must be at least 0 s (inf: until stopped), not {duration}",
+            key="--duration",
         )
     if math.isinf(d) and clock is not None and not clock.realtime:
         raise ConfigError(
@@ -1258,7 +1382,7 @@ def interrupt_handlers(session: Session) -> Iterator[None]:
 
 def play(
     puppet: Puppet,
-    targets: Sequence[Target],
+    targets: Iterable[Target],
     buses: Mapping[str, BusTarget],
     *,
     duration: float | None = None,
@@ -1280,10 +1404,14 @@ def play(
     reported in the result, never raised.
     """
     wall0 = time.perf_counter()
+    targets = list(targets)  # an iterator is taken once: the checks below would use it up
     Controller(puppet.body).add(targets)  # bad targets fail before any bus is opened
     check_duration(duration)  # a bad length too; an endless one needs the clock, below
-    if record is not None and not Path(record).parent.is_dir():
-        raise ConfigError(f"{record}: its directory does not exist", key="--record")
+    if record is not None:
+        check_output(record)
+        refuse_recording_over(record, recording_inputs(puppet), key="record")
+    hooks = list(hooks)
+    hook_columns(puppet.body, hooks)  # hook mistakes before torque, too
     by_default = duration is None
     length = default_duration(targets, body=puppet.body) if duration is None else duration  # worked out once
     session = Session(puppet, buses, rate=rate, checks=checks, clock=clock, pace=pace, priority=priority)
