@@ -39,8 +39,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from smhw.gesture.cli import config_path
-    from smhw.validation.runner import run_validation, status
+    from smhw.validation.runner import check_studies, run_validation, status
 
+    check_studies(args.study, key="--study")
     report = run_validation(
         config_path(args.config),
         args.output,

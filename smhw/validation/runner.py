@@ -35,22 +35,33 @@ STUDIES: list[Study] = [
 NULL_NOTE = "null: not a finite number (NaN or infinity, which JSON cannot hold) at "
 
 
+def check_studies(only: str | Sequence[str] | None, key: str = "only") -> list[str]:
+    """The study names asked for (a single name is one study); an unknown one is an error under
+    ``key`` (``only`` in Python, ``--study`` on the command line) listing the studies."""
+    names = [s.name for s in STUDIES]
+    wanted = [] if only is None else [only] if isinstance(only, str) else list(only)
+    unknown = [n for n in wanted if n not in names]
+    if unknown:
+        listed = ", ".join(repr(n) for n in unknown)
+        raise ConfigError(
+            f"unknown {'study' if len(unknown) == 1 else 'studies'} {listed}; there are {', '.join(names)}",
+            key=key,
+        )
+    return wanted
+
+
 def run_validation(
     config: str | Path,
     out: str | Path,
     *,
-    only: Sequence[str] | None = None,
+    only: str | Sequence[str] | None = None,
     figures: bool = True,
     progress: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
-    """Run the studies (all, or those named in ``only``) and write ``out/report.json``; returns the report."""
-    names = [s.name for s in STUDIES]
-    chosen = list(STUDIES)
-    if only:
-        unknown = [n for n in only if n not in names]
-        if unknown:
-            raise ConfigError(f"unknown studies {unknown}; there are {', '.join(names)}", key="--study")
-        chosen = [s for s in STUDIES if s.name in only]
+    """Run the studies (all, or those named in ``only``: one name or several) and write
+    ``out/report.json``; returns the report."""
+    wanted = check_studies(only, key="only")
+    chosen = [s for s in STUDIES if s.name in wanted] if wanted else list(STUDIES)
     out_dir = Path(out)
     try:
         out_dir.mkdir(parents=True, exist_ok=True)

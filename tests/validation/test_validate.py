@@ -149,7 +149,7 @@ def test_studies_are_pluggable(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) 
 
 def test_unknown_study_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["validate", "--config", str(HUMAN), "-o", str(tmp_path), "--study", "reech"]) == 2
-    assert "unknown studies ['reech']" in capsys.readouterr().err
+    assert "--study: unknown study 'reech'; there are reach, " in capsys.readouterr().err
 
 
 def test_gait_study_is_in_the_report_and_meets_its_bands(report: dict[str, Any]) -> None:
