@@ -239,6 +239,7 @@ def run_release(args: argparse.Namespace) -> int:
             print("Nothing was changed.")
             return EXIT_FAULT
     left: list[str] = []  # sent torque off, did not acknowledge it
+    released: list[str] = []  # per bus, what let go: said even when another bus failed
     unreached = False  # a bus that could not be opened: nothing was sent to its servos
     for name, target in targets.items():  # bus by bus: one that cannot be opened must not keep the others
         one = dataclasses.replace(puppet, buses={name: puppet.buses[name]}, servos=puppet.on_bus(name))
@@ -258,6 +259,10 @@ def run_release(args: argparse.Namespace) -> int:
         finally:
             session.close()
         left += silent
+        acked = [n for n in names if n not in silent]
+        if acked:
+            part = f" ({len(acked)} of its {len(names)})" if silent else ""
+            released.append(f"{puppet.name}: bus {name!r}: torque off on {', '.join(acked)}{part}")
         if silent and len(silent) == len(names):
             device = target.partition("://")[2].partition("?")[0] if isinstance(target, str) else ""
             print(
@@ -271,6 +276,8 @@ def run_release(args: argparse.Namespace) -> int:
         print(f"smhw release: no URL for bus(es) {', '.join(skipped)}: not released", file=sys.stderr)
     if left:
         print(f"torque off not acknowledged by: {', '.join(left)}", file=sys.stderr)
+    if len(puppet.buses) > 1 or left or skipped or unreached:
+        print("\n".join(released) or f"{puppet.name}: no servo was released")
     if left or skipped or unreached:
         return EXIT_FAULT
     print(f"{puppet.name}: torque off on all {len(puppet.servos)} servos")
