@@ -39,10 +39,12 @@ def signer_config() -> Path:
 
 
 def demo_targets(puppet: Puppet, config: Path) -> list[Target]:
-    """The demo utterance compiled for ``puppet``, with the lexicon next to its ``config``."""
+    """The demo utterance compiled for ``puppet``, with the lexicon next to its ``config`` if
+    there is one (a config copied elsewhere uses the bundled lexicon, as ``smhw play`` does)."""
     from smhw.gesture.library import compile_gesture
 
-    return compile_gesture(UTTERANCE, puppet.body, search_path=[config.parent / "gestures"])
+    here = config.parent / "gestures"
+    return compile_gesture(UTTERANCE, puppet.body, search_path=[here] if here.is_dir() else [])
 
 
 def run_demo(
