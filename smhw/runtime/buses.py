@@ -24,6 +24,7 @@ from smhw import protocol
 from smhw.drivers import ServoBus, open_bus
 from smhw.drivers.url import parse_bus_url
 from smhw.errors import ConfigError
+from smhw.runtime.arguments import argument, on_command_line
 from smhw.runtime.clock import SPIN_S, Clock, MonotonicClock, VirtualClock
 from smhw.runtime.config import Puppet, Servo
 from smhw.sim import SimBus
@@ -89,8 +90,12 @@ def simulated_buses(
     from smhw.sim.faults import check_servo_ids
 
     if faults:
-        check_servo_ids(faults, {name: [s.id for s in puppet.on_bus(name)] for name in puppet.buses})
-    seed = seed_number(seed)
+        check_servo_ids(
+            faults,
+            {name: [s.id for s in puppet.on_bus(name)] for name in puppet.buses},
+            where=argument("faults"),
+        )
+    seed = seed_number(seed, argument("seed"))
     start_angles = _start_angles(puppet, start_angles)
 
     out: dict[str, SimBus] = {}
@@ -112,6 +117,11 @@ def simulated_buses(
         sim_spec = SimBusSpec(servos, baud=spec.baud, faults=spec_faults, seed=seed)
         out[bus_name] = build_bus(sim_spec, clock=SimClock(), name=bus_name)
     return out
+
+
+def _buses() -> str:
+    """The argument that gives the buses: ``buses`` of play/Session, ``--bus`` of a command."""
+    return "--bus" if on_command_line() else "buses"
 
 
 def seed_number(seed: object, key: str = "seed") -> int:
@@ -169,15 +179,20 @@ def open_links(puppet: Puppet, targets: Mapping[str, BusTarget]) -> list[Link]:
     """
     missing = [b for b in puppet.buses if b not in targets]
     if missing:
+        how = (
+            f"give --bus sim, --bus URL (one per bus, in config order) or --bus {missing[0]}=URL"
+            if on_command_line()
+            else f"buses must map every bus of the puppet ({', '.join(puppet.buses)}) to a URL, a bus or "
+            "a SimBus (simulated_buses(puppet))"
+        )
         raise ConfigError(
-            f"no URL for bus {missing[0]!r}: give --bus sim, --bus URL (one per bus, in config order) or "
-            f"--bus {missing[0]}=URL, or a url in [buses.{missing[0]}]",
-            file=puppet.path,
+            f"no URL for bus {missing[0]!r}: {how}, or a url in [buses.{missing[0]}]", file=puppet.path
         )
     unknown = [b for b in targets if b not in puppet.buses]
     if unknown:
         raise ConfigError(
-            f"unknown bus {unknown[0]!r}; the puppet's buses are {', '.join(puppet.buses)}", key="--bus"
+            f"unknown bus {unknown[0]!r}; the puppet's buses are {', '.join(puppet.buses)}",
+            key=_buses(),
         )
     ports: dict[str, str] = {}
     for name in puppet.buses:
@@ -188,7 +203,7 @@ def open_links(puppet: Puppet, targets: Mapping[str, BusTarget]) -> list[Link]:
                 raise ConfigError(
                     f"buses {ports[port]!r} and {name!r} are both on {port}: each bus is a port of its own "
                     "(one adapter per chain of servos)",
-                    key="--bus",
+                    key=_buses(),
                 )
             ports[port] = name
     links: list[Link] = []
@@ -266,7 +281,7 @@ def _check_driver(
     )
     if config is not None:
         raise load_toml(config).error(("buses", name, "url"), message)
-    raise ConfigError(message, key="--bus")
+    raise ConfigError(message, key=_buses())
 
 
 def _open_url(name: str, url: str, baud: int, retries: int, latency_ms: float | None) -> ServoBus:
@@ -281,7 +296,7 @@ def _open_url(name: str, url: str, baud: int, retries: int, latency_ms: float | 
             raise ConfigError(
                 f"bus {name!r}: the URL says baud={in_url['baud']} but [buses.{name}] baud = {baud}; "
                 f"drop baud= from the URL (the config's rate is used), or change [buses.{name}] baud",
-                key="--bus",
+                key=_buses(),
             )
     else:
         options["baud"] = baud
@@ -304,7 +319,8 @@ def clock_for(links: Sequence[Link], *, pace: float = 0.0, spin: float = SPIN_S)
         return clock
     if any(s is not None for s in sims):
         raise ConfigError(
-            "cannot mix simulated and hardware buses in one puppet: give --bus sim for all or none"
+            "cannot mix simulated and hardware buses in one puppet: "
+            + ("give --bus sim for all or none" if on_command_line() else "simulate all of them or none")
         )
     return MonotonicClock(spin)
 

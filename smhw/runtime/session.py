@@ -46,6 +46,7 @@ from smhw.model.generate import check_default_length, default_duration
 from smhw.model.recording import RecordingError
 from smhw.model.targets import Target
 from smhw.realtime import PRIORITY_MAX, RealtimeScheduling
+from smhw.runtime.arguments import argument, on_command_line
 from smhw.runtime.buses import BusTarget, Link, LockStep, Outcome, clock_for, open_links
 from smhw.runtime.checks import (
     PATIENCE,
@@ -256,14 +257,14 @@ class Session:
         if not (math.isfinite(self.rate) and RATE_MIN <= self.rate <= RATE_MAX):
             raise ConfigError(
                 f"the cycle rate must be within {RATE_MIN:g}..{RATE_MAX:g} Hz, not {rate}",
-                key="--rate",
+                key=argument("rate"),
             )
         self.dt = 1.0 / self.rate
         self.priority = self.spec.priority if priority is None else priority
         if not 0 <= self.priority <= PRIORITY_MAX:
             raise ConfigError(
                 f"the real-time priority must be 0 (normal scheduling) or 1..{PRIORITY_MAX}, not {priority}",
-                key="--priority",
+                key=argument("priority"),
             )
         self.priority_refused: str | None = None
         """Why the real-time priority asked for was not set (the show ran with the normal scheduler)."""
@@ -683,7 +684,7 @@ class Session:
         self.recorder = None
         if record is not None:  # a virtual joint's measured cells stay empty: no servo drives it
             check_output(record)
-            refuse_recording_over(record, recording_inputs(self.puppet), key="record")
+            refuse_recording_over(record, recording_inputs(self.puppet), key=argument("record"))
             self.recorder = RuntimeRecorder(record, self.body, extra, driven=self.jmap.driven)
         s_present = self.jmap.angles(self.limiter.last.astype(float))
         q_present = self._clip(
@@ -1337,13 +1338,13 @@ def check_duration(duration: float | None, clock: Clock | None = None) -> None:
     if math.isnan(d) or d < 0:
         raise ConfigError(
             f"the show length must be at least 0 s (inf: until stopped), not {duration}",
-            key="--duration",
+            key=argument("duration"),
         )
     if math.isinf(d) and clock is not None and not clock.realtime:
         raise ConfigError(
             "an endless show on the virtual clock never ends (it runs as fast as it can): give a "
-            "length, or --realtime",
-            key="--duration",
+            f"length, or {'--realtime' if on_command_line() else 'pace=1 (real time)'}",
+            key=argument("duration"),
         )
 
 
@@ -1409,7 +1410,7 @@ def play(
     check_duration(duration)  # a bad length too; an endless one needs the clock, below
     if record is not None:
         check_output(record)
-        refuse_recording_over(record, recording_inputs(puppet), key="record")
+        refuse_recording_over(record, recording_inputs(puppet), key=argument("record"))
     hooks = list(hooks)
     hook_columns(puppet.body, hooks)  # hook mistakes before torque, too
     by_default = duration is None

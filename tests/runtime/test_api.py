@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +17,7 @@ from smhw.model.config import body_files, load_body
 from smhw.model.generate import generate
 from smhw.model.targets import Target, load_targets
 from smhw.runtime import CheckContext, CycleInfo, Finding, Puppet, Session, load_puppet, play, simulated_buses
+from smhw.runtime.arguments import command_line
 from smhw.runtime.session import SessionError
 
 from .conftest import ARM, REACH, sims_for
@@ -294,3 +295,30 @@ def test_a_check_reads_by_servo_name_and_findings_have_known_levels(arm: Puppet,
     with pytest.raises(SmhwError, match="level must be 'error' or 'warning', not 'fatal'"):
         Finding("fatal", None, "boom")  # type: ignore[arg-type]
 
+
+# ---- errors name the Python parameters, the CLI's flags only on the command line --------------
+
+
+def test_python_callers_see_parameter_names_the_command_line_its_flags(
+    arm: Puppet, reach: list[Target], tmp_path: Path
+) -> None:
+    sims = lambda: sims_for(arm)[0]  # noqa: E731
+    calls: list[tuple[str, Callable[[], object]]] = [
+        ("duration: the show length must be at least 0 s", lambda: play(arm, reach, sims(), duration=-1)),
+        ("rate: the cycle rate must be within 1..2000 Hz", lambda: Session(arm, sims(), rate=0.001)),
+        ("priority: the real-time priority", lambda: Session(arm, sims(), priority=-1)),
+        ("record: ", lambda: play(arm, reach, sims(), record=ARM)),
+        ("buses: unknown bus 'b'", lambda: play(arm, reach, {**sims(), "b": "sim://"})),
+        ("faults: 'drop@9:0.1': no servo 9", lambda: simulated_buses(arm, faults="drop@9:0.1")),
+        ("seed: must be an integer", lambda: simulated_buses(arm, seed="x")),  # type: ignore[arg-type]
+    ]
+    for message, call in calls:
+        with pytest.raises(ConfigError) as err:
+            call()
+        assert str(err.value).startswith(message) and "--" not in str(err.value), str(err.value)
+        flag = "--bus" if message.startswith("buses") else "--" + message.split(":")[0]
+        with command_line(), pytest.raises(ConfigError) as err:
+            call()
+        assert str(err.value).startswith(flag + ": " + message.partition(": ")[2]), str(err.value)
+    with pytest.raises(ConfigError, match="give a length, or pace=1"):
+        play(arm, reach, sims_for(arm)[0], duration=math.inf, handle_signals=False)

@@ -73,7 +73,7 @@ def test_the_config_asks_for_it_and_a_priority_out_of_range_is_an_error(tmp_path
         load_puppet(config)
     assert "99" in str(err.value)
     sims, _ = sims_for(load_puppet(ARM))
-    with pytest.raises(ConfigError, match="--priority") as err:
+    with pytest.raises(ConfigError, match=r"^priority: ") as err:
         Session(load_puppet(ARM), sims, priority=-1)
     assert "1..99" in str(err.value)
 
