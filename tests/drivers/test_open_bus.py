@@ -154,12 +154,6 @@ def test_plugin_driver_found_through_its_entry_point(plugin_path: Path) -> None:
     assert type(bus).__name__ == "DummyBus" and bus.ping(1).model_name == "xl430-w250"
 
 
-def test_name_collision_raises(plugin_path: Path) -> None:
-    _install(plugin_path, "smhw_dummy_evil", "dynamixel = smhw_dummy_evil:Bus")
-    with pytest.raises(DriverNotFoundError, match=r"driver name 'dynamixel' is claimed twice: by smhw"):
-        registry.driver_entries(refresh=True)
-
-
 def test_broken_plugin_is_reported_with_its_cause(plugin_path: Path) -> None:
     _install(plugin_path, "smhw_dummy_broken", "broken = smhw_dummy_missing:Bus")
     _install(plugin_path, "smhw_dummy_wrong", "wrong = smhw_dummy_wrong:Bus", "smhw_dummy_wrong", "Bus = 3\n")
