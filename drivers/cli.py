@@ -159,9 +159,9 @@ def run_scan(args: argparse.Namespace) -> int:
         )
     if not rows:
         tried = ", ".join(k.label for k in plan.kinds)
-        rates = ", ".join(map(str, plan.bauds)) if plan.bauds else "every baud rate"
+        rates = f"{', '.join(map(str, plan.bauds))} bps" if plan.bauds else "every supported baud rate"
         print(
-            f"smhw scan: no servo answered on {plan.port} ({tried}; {rates} bps); check the servos' "
+            f"smhw scan: no servo answered on {plan.port} ({tried}; {rates}); check the servos' "
             f"power and cable, or run smhw doctor" + "".join(f"\n  not tried: {m}" for m in _untried(plan)),
             file=sys.stderr,
         )

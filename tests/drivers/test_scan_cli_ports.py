@@ -160,3 +160,11 @@ def test_scan_warning_names_noise_as_a_cause(capsys: Capture) -> None:
     assert code == 0
     assert "garbled replies to a broadcast ping at 1000000 bps" in err
     assert "noise on the line, a loose cable, or two servos sharing an ID" in err
+
+
+def test_a_failed_scan_of_every_baud_rate_says_so_in_words(capsys: pytest.CaptureFixture[str]) -> None:
+    """D16: it said '(dynamixel protocol=1; every baud rate bps)'."""
+    assert main(["scan", "--port", "sim://?servo=1:xl430-w250", "--protocol", "1", "--baud", "all"]) == 1
+    err = capsys.readouterr().err
+    assert "(dynamixel protocol=1, feetech; every supported baud rate); check the servos' power" in err
+    assert "bps)" not in err
