@@ -13,7 +13,9 @@ Out of process: ``smhw sim serve --servo 1=xl430-w250`` (see docs/sim.md).
 
 from __future__ import annotations
 
+import operator
 from collections.abc import Mapping
+from typing import SupportsIndex
 
 from smhw.servos import get_model
 from smhw.sim.bus import SimBus, SimBusError
@@ -65,8 +67,10 @@ def sim_bus(
             if baudrate is not None:
                 regs[model.roles["baud_rate"]] = model.baud_value(baudrate)
             if return_delay is not None:
+                if isinstance(return_delay, bool) or not isinstance(return_delay, SupportsIndex):
+                    raise TypeError(f"return_delay must be a whole number (2 µs units), not {return_delay!r}")
                 delay = model.roles["return_delay_time"]
-                regs[delay] = check_register(model, delay, return_delay)
+                regs[delay] = check_register(model, delay, operator.index(return_delay))
         except (ValueError, TypeError) as exc:  # ConfigError is a ValueError
             reason = getattr(exc, "reason", str(exc))
             raise SimBusError(f"servo {sid} ({model.name}): {reason}") from None

@@ -88,3 +88,5 @@ def test_sim_bus_settings_a_servo_cannot_take_name_the_servo() -> None:
         SimBusError, match=r"^servo 3 \(sts3215\): sts3215 return_delay_time must be within 0..254, not 300$"
     ):
         sim_bus({3: "sts3215"}, return_delay=300)
+    with pytest.raises(SimBusError, match=r"^servo 1 \(xl430-w250\): return_delay must be a whole number "):
+        sim_bus({1: "xl430-w250"}, return_delay=2.5)  # type: ignore[arg-type]
