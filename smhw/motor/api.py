@@ -82,14 +82,19 @@ def _cond(events: EventRef | Iterable[EventRef] | None) -> Cond | None:
 
 
 def contact(foot: str) -> EventRef:
+    """``contact(FOOT)``: the foot lands, heel first or toe first onto a higher surface
+    (:mod:`smhw.motor.world`)."""
     return EventRef("contact", foot)
 
 
 def liftoff(foot: str) -> EventRef:
+    """``liftoff(FOOT)``: the foot rises more than the world's clearance off the ground."""
     return EventRef("liftoff", foot)
 
 
 def collision(foot: str) -> EventRef:
+    """``collision(FOOT)``: a point of the foot runs into a step's side or an obstacle, or its toe
+    scuffs the ground while it swings."""
     return EventRef("collision", foot)
 
 
@@ -121,6 +126,11 @@ def reach(
     K: Value | None = None,
     mirrored: bool = False,
 ) -> Reach:
+    """``reach CHAIN POSE``: send ``chain`` a target at ``pose`` due ``within`` s from now (default:
+    the chain's movement time), and wait until the first of ``until`` (default: :func:`reached`).
+
+    ``tau`` (s) and ``K`` override the target's coarticulation width and gain; ``mirrored`` reflects
+    a position pose through the body's sagittal plane (docs/locomotion.md, "Tasks")."""
     return Reach(
         chain,
         pose,
@@ -133,26 +143,33 @@ def reach(
 
 
 def hold(chain: str, seconds: Value) -> Hold:
+    """``hold CHAIN for T``: the chain's last target again (or its present angles), held ``seconds``."""
     return Hold(chain, value(seconds, "s"))
 
 
 def wait(seconds: Value) -> Wait:
+    """``wait T``: send nothing for ``seconds``."""
     return Wait(value(seconds, "s"))
 
 
 def await_(*events: EventRef) -> Await:
+    """``await EVENTS``: wait until one of ``events`` happens (``await`` is a Python keyword)."""
     return Await(tuple(events))
 
 
 def emit(name: str) -> Emit:
+    """``emit NAME``: raise the user event ``name`` for every machine (:func:`signal` waits for it)."""
     return Emit(name)
 
 
 def seq(*body: Stmt) -> Seq:
+    """The statements one after the other (a list of statements means the same)."""
     return Seq(tuple(body))
 
 
 def loop(*body: Stmt, count: Value | None = None) -> Loop:
+    """``loop [N]``: the statements again and again, ``count`` times (a number or a parameter's
+    name), or forever when None (the machine then ends only when its program is stopped)."""
     return Loop(Seq(tuple(body)), None if count is None else value(count))
 
 
@@ -167,14 +184,17 @@ def first_of(*branches: Body) -> Parallel:
 
 
 def when(events: EventRef | Iterable[EventRef], *body: Stmt) -> Option:
+    """A :func:`choose` option taken when one of ``events`` happens first."""
     return Option(Seq(tuple(body)), when=_cond(events))
 
 
 def after(seconds: Value, *body: Stmt) -> Option:
+    """A :func:`choose` option taken when ``seconds`` pass before any other option's event."""
     return Option(Seq(tuple(body)), after=value(seconds, "s"))
 
 
 def choose(*options: Option) -> Choose:
+    """Wait for the first option (:func:`when`, :func:`after`) to fire and run its statements."""
     return Choose(tuple(options))
 
 
@@ -208,6 +228,11 @@ def program(
     params: Mapping[str, Value] | None = None,
     tunes: Iterable[Tune] = (),
 ) -> Program:
+    """A motor program ``name``: ``machines`` (name -> statements) run in parallel from t = 0 and
+    the program ends when all have ended. ``poses`` (:func:`angles`, :func:`position`) are what
+    :func:`reach` names; ``params`` are named values (SI) expressions may use and
+    ``compile_program(..., params=...)`` can override; ``tunes`` set loop parameters while it runs.
+    Compile it for a body with :func:`smhw.motor.compiler.compile_program`."""
     return Program(
         name,
         tuple(Machine(n, _seq(b)) for n, b in machines.items()),

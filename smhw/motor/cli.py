@@ -18,6 +18,7 @@ if TYPE_CHECKING:
     from numpy.typing import NDArray
 
     from smhw.model.chains import Body
+    from smhw.motor.events import Event
     from smhw.motor.gait import GaitAnalysis
     from smhw.motor.syntax import Program
     from smhw.motor.world import WorldSpec
@@ -154,6 +155,7 @@ def run(args: argparse.Namespace) -> int:
         prepare,
         run_program,
         summary,
+        walked,
         write_transitions,
     )
     from smhw.motor.world import WorldSpec, load_world
@@ -189,12 +191,12 @@ def run(args: argparse.Namespace) -> int:
         write_transitions(Path(args.record), result.executor.transitions)
     if result.interrupted:
         return 130
-    analyses = _gait(result.t, result.columns, world.feet)
+    analyses = _gait(result.t, result.columns, world.feet) if walked(world.events) else []
     if args.plot and analyses:
         gait.plot(analyses, args.plot, title=f"{compiled.name} on {body.name}")
         print(f"wrote {args.plot}")
     elif args.plot:
-        _no_plot(args.plot, "no whole gait cycle to draw (walk more --steps)")
+        _no_plot(args.plot, _why_no_gait(world.events))
     return 0 if result.finished else 1
 
 
@@ -285,9 +287,14 @@ def _report(
         state = "interrupted"
     else:
         state = "finished" if n["finished"] else f"stopped at --max-time {args.max_time:g} s"
-    print(
+    motion = (
         f"{_plural(n['steps'], 'step')} in {n['duration_s']} s ({state}): {n['distance_m']} m at "
-        f"{n['speed_m_s']} m/s; {_plural(n['targets_sent'], 'target')} sent, "
+        f"{n['speed_m_s']} m/s"
+        if n["walked"]
+        else f"{n['duration_s']} s ({state}) without walking: no foot left the ground"
+    )
+    print(
+        f"{motion}; {_plural(n['targets_sent'], 'target')} sent, "
         f"{_plural(len(transitions), 'transition')}, {_plural(n['collisions'], 'collision')}"
     )
     if args.record:
@@ -303,7 +310,7 @@ def _on_bus(
     from rich.console import Console
 
     from smhw.motor import gait
-    from smhw.motor.walk import ProgramHook, check_rate, prepare, write_transitions
+    from smhw.motor.walk import ProgramHook, check_rate, prepare, walked, write_transitions
     from smhw.runtime import load_puppet, play, simulated_buses
     from smhw.runtime.cli import bus_targets
     from smhw.runtime.summary import print_summary
@@ -324,8 +331,8 @@ def _on_bus(
     collisions = sum(1 for e in world.events if e.kind == "collision")
     print(
         f"{compiled.name}: {'finished' if hook.executor.done else 'did not finish'}; "
-        f"{_plural(steps, 'step')}, {_plural(len(hook.executor.sent), 'target')} sent, "
-        f"{_plural(collisions, 'collision')}"
+        f"{_plural(steps, 'step') if walked(world.events) else 'no walking (no foot left the ground)'}, "
+        f"{_plural(len(hook.executor.sent), 'target')} sent, {_plural(collisions, 'collision')}"
     )
     if not hook.executor.done:
         _stuck(hook.executor.waiting(hook.controller) if hook.controller is not None else [])
@@ -337,15 +344,23 @@ def _on_bus(
             from smhw.viz.recording import read_recording
 
             rec = read_recording(args.record)
-            analyses = _gait(rec.t, rec.columns, world.feet)
+            analyses = _gait(rec.t, rec.columns, world.feet) if walked(world.events) else []
             if analyses:
                 gait.plot(analyses, args.plot, title=f"{compiled.name} on {puppet.name}")
                 print(f"wrote {args.plot}")
             else:
-                _no_plot(args.plot, "no whole gait cycle to draw (walk more --steps)")
+                _no_plot(args.plot, _why_no_gait(world.events))
     elif args.plot:
         _no_plot(args.plot, "on a bus the plot is drawn from the recording: add --record OUT.csv")
     return 0 if hook.executor.done else 1
+
+
+def _why_no_gait(events: Sequence[Event]) -> str:
+    from smhw.motor.walk import walked
+
+    if not walked(events):
+        return "the program did not walk (no foot left the ground): there is no gait to draw"
+    return "no whole gait cycle to draw (walk more --steps)"
 
 
 def _no_plot(path: str, why: str) -> None:

@@ -57,6 +57,7 @@ from smhw.motor.syntax import (
     Stmt,
     Wait,
 )
+from smhw.motor.world import check_feet
 
 Quantity = tuple[float, Dim]
 
@@ -67,15 +68,17 @@ def compile_program(
     program: Program,
     body: Body,
     *,
-    feet: Sequence[str] = (),
+    feet: str | Sequence[str] | Mapping[str, str] = (),
     params: Mapping[str, float] | None = None,
 ) -> CompiledProgram:
     """Bind ``program`` to ``body`` and compile every machine.
 
-    ``feet`` are the foot names world events may use (``contact(left_foot)``); ``params``
+    ``feet`` are the foot names world events may use (``contact(left_foot)``): the body's own
+    (``left_foot`` for its ``left_leg``, :func:`smhw.motor.world.default_feet`), or a mapping
+    foot -> leg chain as a world file's ``feet`` gives; an unknown name is an error. ``params``
     overrides parameter values (SI units, e.g. ``{"steps": 8, "cycle": 1.2}``).
     """
-    return _Compiler(program, body, tuple(feet)).run(params or {})
+    return _Compiler(program, body, tuple(check_feet(body, feet))).run(params or {})
 
 
 class _Compiler:

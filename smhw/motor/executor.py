@@ -113,11 +113,20 @@ class Executor:
         self._last_sent: dict[str, Target] = {}
         self.lost: list[LostSignal] = []
         """User events no machine was waiting for when they were emitted."""
+        self._t = -math.inf
+        """s: the time of the last cycle."""
 
     # ---- the cycle -----------------------------------------------------------------------------
 
     def step(self, t: float, controller: Controller, events: Sequence[Event] = ()) -> None:
-        """One control cycle at time ``t`` (before the controller advances to ``t``)."""
+        """One control cycle at time ``t`` (before the controller advances to ``t``); ``t`` is
+        finite and never earlier than the previous cycle's (the program's timers count from it)."""
+        if not math.isfinite(t) or (self.started and t < self._t):
+            before = f" before the previous cycle's t = {self._t} s" if math.isfinite(t) else ""
+            raise ProgramRunError(
+                f"{self.program.name}: step at t = {t} s{before}: time must be finite and must not go back"
+            )
+        self._t = t
         self.cycle += 1
         self._events = [e for e in self._events if e[1] >= self.cycle - 1]
         for ev in events:

@@ -66,7 +66,7 @@ def prepare(
     """Parse (if needed) and compile ``program`` for ``body`` and its world."""
     prog = program if isinstance(program, Program) else load_program(program)
     spec = world or WorldSpec()
-    feet = list(spec.feet or default_feet(body))
+    feet = dict(spec.feet) or default_feet(body)
     compiled = compile_program(prog, body, feet=feet, params=params)
     return compiled, KinematicWorld(compiled.body, spec)
 
@@ -257,10 +257,16 @@ def summary(result: RunResult) -> dict[str, Any]:
         "steps": steps,
         "distance_m": round(result.distance, 3),
         "speed_m_s": round(result.distance / result.duration, 3) if result.duration > 0 else 0.0,
+        "walked": walked(result.events),
         "collisions": sum(1 for e in result.events if e.kind == "collision"),
         "max_penetration_m": round(result.world.max_penetration, 4),
         "targets_sent": len(result.executor.sent),
     }
+
+
+def walked(events: Sequence[Event]) -> bool:
+    """A foot left the ground or landed: the program walked (an arm wave, or standing, does not)."""
+    return any(e.kind in ("liftoff", "contact") for e in events)
 
 
 def write_transitions(recording: Path, transitions: Sequence[TransitionRecord]) -> Path:

@@ -15,13 +15,15 @@ foot moves with the body, and a foot on the ground that sinks below it is only m
   toe of a swinging foot scuffs the ground (the foot stays airborne).
 
 Feet are the end points of leg chains (the sole under the ankle) plus a toe point ``toe`` m
-forward in the foot frame. World frame: x forward, z up, the ground at z = 0.
+forward in the foot frame. World frame: x forward, z up, the ground at z = 0. A body without feet
+(no ``*_leg`` chain, e.g. the signer) stands still at ``start_x`` and raises no events: an
+arms-only program runs in it as it does without a world.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated
@@ -107,6 +109,36 @@ def default_feet(body: Body) -> dict[str, str]:
     }
 
 
+def check_feet(body: Body, feet: str | Sequence[str] | Mapping[str, str]) -> dict[str, str]:
+    """Foot name -> leg chain for the feet a program's events may name: names of the body's own
+    feet (:func:`default_feet`), or a mapping to Cartesian chains of the body (a world file's
+    ``feet``); a single name is one foot. Anything else is an error that lists the body's feet."""
+    own = default_feet(body)
+    if isinstance(feet, Mapping):
+        chains = dict(feet)
+    else:
+        names = [feet] if isinstance(feet, str) else list(feet)
+        chains = {}
+        for name in names:
+            if name not in own:
+                listed = ", ".join(own) if own else "none (no *_leg chain with an end point)"
+                raise ConfigError(
+                    f"unknown foot {name!r}; this body's feet are {listed}; for other names give "
+                    "each foot's leg chain: feet={'NAME': 'left_leg', ...}",
+                    key="feet",
+                )
+            chains[name] = own[name]
+    for foot, chain in chains.items():
+        if chain not in body.chain_names:
+            raise ConfigError(
+                f"foot {foot!r}: unknown chain {chain!r}; this body has {', '.join(body.chain_names)}",
+                key="feet",
+            )
+        if not body.chain(chain).cartesian:
+            raise ConfigError(f"foot {foot!r}: chain {chain!r} has no end point", key="feet")
+    return chains
+
+
 @dataclass
 class _Foot:
     name: str
@@ -126,15 +158,7 @@ class KinematicWorld:
     def __init__(self, body: Body, spec: WorldSpec | None = None) -> None:
         self.body = body
         self.spec = spec or WorldSpec()
-        feet = dict(self.spec.feet) or default_feet(body)
-        for foot, chain in feet.items():
-            if chain not in body.chain_names:
-                raise ConfigError(
-                    f"foot {foot!r}: unknown chain {chain!r}; this body has {', '.join(body.chain_names)}",
-                    key="feet",
-                )
-            if not body.chain(chain).cartesian:
-                raise ConfigError(f"foot {foot!r}: chain {chain!r} has no end point", key="feet")
+        feet = check_feet(body, dict(self.spec.feet) or default_feet(body))
         self.feet = tuple(feet)
         self.foot_chains = dict(feet)
         """foot -> its leg chain."""
@@ -197,6 +221,8 @@ class KinematicWorld:
         local = self._local(ctl)
         if not self.started:
             self._start(local)
+            return []
+        if not self._feet:  # nothing stands on the ground: the body stays where it started
             return []
         events: list[Event] = []
         support = self._foot(self.support)
@@ -288,6 +314,9 @@ class KinematicWorld:
     def _start(self, local: Mapping[str, F64]) -> None:
         """Standing: the lowest foot point on the ground at ``start_x``; feet that low are on it."""
         self.started = True
+        if not local:  # a body without feet (arms only): its origin at start_x on the ground
+            self.position = np.array([self.spec.start_x, 0.0, self.height(self.spec.start_x)])
+            return
         lowest = min(local, key=lambda f: float(np.min(local[f][:, 2])))
         pts = local[lowest]
         self._pivot = int(np.argmin(pts[:, 2]))

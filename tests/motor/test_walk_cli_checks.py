@@ -62,7 +62,7 @@ def test_zero_steps_stands_up_and_stops(capsys: pytest.CaptureFixture[str]) -> N
     # pace emits 'stop' at once: every machine must already be waiting for it
     assert main(["walk", "human", "--set", "steps=0", "--max-time", "5"]) == 0
     out = capsys.readouterr().out
-    assert out.startswith("0 steps in") and "(finished)" in out
+    assert "(finished) without walking: no foot left the ground" in out and "steps" not in out
 
 
 @pytest.mark.parametrize(
@@ -127,7 +127,7 @@ def test_singular_counts(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> 
     )
     assert main(["walk", "human", "--program", str(program), "--max-time", "2"]) == 0
     out = capsys.readouterr().out
-    assert "1 target sent" in out and "0 steps" in out
+    assert "1 target sent" in out and "without walking" in out
 
 
 def test_ctrl_c_keeps_the_transitions_and_reports(tmp_path: Path) -> None:
