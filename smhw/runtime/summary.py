@@ -53,6 +53,16 @@ def _retries(result: PlayResult) -> str:
     return f"exchanges tried again {retries} (no reply {timeouts}, corrupt reply {corrupt})"
 
 
+def _wire_bound(result: PlayResult) -> list[str]:
+    """The buses the start-up wire-budget check (``checks.check_wire_budget``) warned about, as
+    its messages name them (``bus 'main'``)."""
+    return [
+        f.message.split(":", 1)[0]
+        for f in result.findings
+        if f.servo is None and f.message.startswith("bus ") and " on the wire at " in f.message
+    ]
+
+
 def print_summary(result: PlayResult, console: Console) -> None:
     """Totals, the faults, then every servo: worst tracking error, clamps, missed reads, fault."""
     t = result.timing
@@ -89,7 +99,17 @@ def print_summary(result: PlayResult, console: Console) -> None:
         console.print(f"[yellow]warning:[/] {refused}; the show ran with the normal scheduler")
     asked = result.priority or result.priority_refused  # already asked for: nothing to suggest
     retried = result.exchanges_retried
-    if not result.virtual and t.overrun_fraction > BUSY_HOST and 2 * retried >= t.overruns:
+    slow_buses = _wire_bound(result)
+    if slow_buses and t.overrun_fraction > BUSY_HOST:  # the wire, not the CPU: no priority helps
+        console.print(
+            f"[yellow]hint:[/] {100 * t.overrun_fraction:.1f} % of the deadlines were missed: "
+            f"{' and '.join(slow_buses)} {'is' if len(slow_buses) == 1 else 'are'} too slow for "
+            f"{1 / t.period:g} Hz (the start-up warning below: the position read and goal write take "
+            "most of the period on the wire); raise the baud rate (\\[buses.NAME] baud, written to the "
+            "servos by smhw setup-motors), split them over more buses, or lower the rate (--rate, "
+            "runtime.rate)"
+        )
+    elif not result.virtual and t.overrun_fraction > BUSY_HOST and 2 * retried >= t.overruns:
         console.print(  # a retry first waits out a reply timeout: the bus, not the CPU, is late
             f"[yellow]hint:[/] {100 * t.overrun_fraction:.1f} % of the deadlines were missed, and "
             f"exchanges were tried again {retried} times: each retry first waits out a reply "
