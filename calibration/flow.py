@@ -225,6 +225,7 @@ class Calibrator:
                 st.track.restart_extremes()
         elif phase == "direction":
             for st in self.states.values():
+                st.track.stop_extremes()  # the range is the sweep's alone (docs/calibration.md)
                 st.direction = DirectionCheck(st.track.value)
         self.phase = phase
 

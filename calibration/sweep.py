@@ -26,6 +26,8 @@ class Track:
         self.value = int(first)
         self.lo = self.hi = self.value
         self.samples = 1
+        self.recording = True
+        """The extremes follow the readings (the range step); False: they are kept as they are."""
 
     def feed(self, raw: int) -> int:
         """Take the next reading; returns the unwrapped value."""
@@ -37,6 +39,8 @@ class Track:
         self.raw = raw
         self.value += step
         self.samples += 1
+        if not self.recording:
+            return self.value
         if self.value < self.lo:
             self.lo = self.value
         elif self.value > self.hi:
@@ -46,6 +50,12 @@ class Track:
     def restart_extremes(self) -> None:
         """Forget the extremes so far: the range is recorded from here (the reference pose) on."""
         self.lo = self.hi = self.value
+        self.recording = True
+
+    def stop_extremes(self) -> None:
+        """Keep the extremes as they are: the range is what the range step swept, and later motion
+        (the direction step's small move) is not range."""
+        self.recording = False
 
     @property
     def span(self) -> int:
