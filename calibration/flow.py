@@ -39,12 +39,19 @@ from smhw.calibration.problems import CalibrationError, Problem, ServoLostError,
 from smhw.calibration.puppet import REFERENCE_POSE, reference_angle, servo_angle_limits
 from smhw.calibration.sweep import DirectionCheck, Track
 from smhw.drivers import BusError
+from smhw.errors import SmhwError
 from smhw.runtime.buses import Link
 from smhw.runtime.checks import check_identity
 from smhw.runtime.config import Puppet, Servo
+from smhw.textsource import closest
 
 Phase = Literal["idle", "reference", "sweep", "direction"]
 PHASES: tuple[Phase, ...] = ("reference", "sweep", "direction")
+
+
+class StepOrderError(SmhwError, RuntimeError):
+    """A :class:`Calibrator` step called out of order or by a wrong name (a programming mistake
+    of the front end, told as such: which call, and what comes first)."""
 
 
 @dataclass(frozen=True)
@@ -210,13 +217,18 @@ class Calibrator:
 
     def begin(self, phase: Phase) -> None:
         """Enter the next step (the same step again is allowed: a script may sweep in parts)."""
-        if not self._started:
-            raise RuntimeError("call start() first")
+        if phase not in PHASES:
+            close = closest(str(phase), PHASES)
+            did = f"; did you mean {close[0]!r}?" if close else ""
+            raise StepOrderError(
+                f"unknown step {phase!r}: the steps are {', '.join(PHASES)}, in that order{did}"
+            )
+        self._check_started(f"begin({phase!r})")
         if phase == self.phase:
             return
         order = ("idle", *PHASES)
         if order.index(phase) != order.index(self.phase) + 1:
-            raise RuntimeError(
+            raise StepOrderError(
                 f"the step after {self.phase!r} is {order[order.index(self.phase) + 1]!r}, not {phase!r}"
             )
         if phase == "sweep":
@@ -231,6 +243,9 @@ class Calibrator:
 
     def sample(self) -> dict[str, Reading]:
         """Read every servo being calibrated once and record it in the current step."""
+        self._check_started("sample()")
+        if self.phase == "idle":
+            raise StepOrderError(f"sample() comes in a step: call begin({PHASES[0]!r}) first")
         raw = self._read()
         out = {}
         for name, st in self.states.items():
@@ -255,7 +270,7 @@ class Calibrator:
     def solve(self) -> Plan:
         """Offsets, ranges and directions for every servo; CalibrationError lists every problem."""
         if self.phase != "direction":
-            raise RuntimeError(f"solve() comes after the direction step (now at {self.phase!r})")
+            raise StepOrderError(f"solve() comes after the direction step (now at {self.phase!r})")
         problems: list[Problem] = []
         servos: dict[str, ServoCalibration] = {}
         placements: dict[str, Placement] = {}
@@ -323,6 +338,10 @@ class Calibrator:
         return out
 
     # ---- internals --------------------------------------------------------------------------
+
+    def _check_started(self, call: str) -> None:
+        if not self._started:
+            raise StepOrderError(f"{call} before start(): call start() first (it checks the servos)")
 
     def _read(self) -> dict[str, int]:
         """Present Position of every servo being calibrated (one group read per bus)."""
