@@ -6,7 +6,6 @@ show with it); it takes a CSV path or a :class:`~smhw.viz.recording.Recording`.
 
 from __future__ import annotations
 
-import math
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
@@ -27,8 +26,8 @@ MOVING = 0.005
 """m: a chain whose end point travels less than this is left out of the picture."""
 TURNING = 1e-4
 """rad: a joint whose angle spans less than this is left out of the joint-angle panel."""
-LEGEND_ROWS = 12
-"""Entries per column of the joint-angle legend (beside the panel, so it never hides a curve)."""
+LEGEND_COLUMNS = 6
+"""Columns of the joint-angle legend (below the panel, so it never hides a curve)."""
 
 
 class PlotWarning(UserWarning):
@@ -129,6 +128,8 @@ def draw_recording(
             file=rec.source,
         )
     plt = pyplot()
+    from matplotlib.transforms import ScaledTranslation
+
     fig = plt.figure(figsize=(11, 8.5), dpi=100)
     grid = fig.add_gridspec(3, 2, height_ratios=[1.2, 0.8, 1.0])
     front = fig.add_subplot(grid[0, 0])
@@ -144,9 +145,7 @@ def draw_recording(
         side.plot(x[:, 0], x[:, 2], color=colour, label=chain)
         side.plot(x[0, 0], x[0, 2], "o", color=colour, ms=4)
         speed.plot(rec.t, motorlaws.speed(rec.t, x), color=colour, label=chain)
-    front.set(
-        title="end points, front view (signer's right to the right)", xlabel="right (m)", ylabel="up (m)"
-    )
+    front.set(title="end points, front view", xlabel="signer's right (m)", ylabel="up (m)")
     side.set(title="end points, side view", xlabel="forward (m)", ylabel="up (m)")
     for ax in (front, side, speed):
         if not with_end:
@@ -175,11 +174,14 @@ def draw_recording(
         front.legend(fontsize=8, loc="best")
         speed.legend(fontsize=8, loc="upper right")
     if shown:
+        # below the panel: beside it, the legend (4 columns for the signer's 46 joints) took its
+        # width from every panel, and the top two narrowed until their titles overlapped
         angles.legend(
-            fontsize=6 if len(shown) > LEGEND_ROWS else 7,
-            ncol=math.ceil(len(shown) / LEGEND_ROWS),
-            loc="upper left",
-            bbox_to_anchor=(1.01, 1.0),
+            fontsize=6 if len(shown) > LEGEND_COLUMNS else 7,
+            ncol=min(len(shown), LEGEND_COLUMNS),
+            loc="upper center",
+            bbox_to_anchor=(0.5, 0.0),  # 40 points below the panel: under its tick labels and x label
+            bbox_transform=angles.transAxes + ScaledTranslation(0.0, -40 / 72, fig.dpi_scale_trans),
             borderaxespad=0.0,
             frameon=False,
         )
