@@ -27,6 +27,16 @@ REFRESH_SLACK_S = 0.7e-3
 """The progress bar is redrawn only in a cycle that left at least this long before the next."""
 
 
+DURATION_HELP = (
+    "show length (default, as smhw generate: the later of the end of the last movement the targets "
+    "imply + 0.5 s and the last target + its hold + 1 s; on --bus sim a default over 10 minutes is "
+    "refused; inf: until stopped, in real time)"
+)
+"""The figures are smhw.model.generate's SETTLE_AFTER_MOVEMENT, SETTLE and MAX_DEFAULT_DURATION,
+written out so that ``smhw --help`` need not import the model (tests/runtime/test_cli_help.py
+holds them equal)."""
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "play",
@@ -59,7 +69,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--duration",
         type=float,
         metavar="S",
-        help="show length (default: until the targets' last movement is over, + 0.5 s)",
+        help=DURATION_HELP,
     )
     p.add_argument(
         "--priority",
