@@ -49,7 +49,8 @@ def config_path(arg: str | None) -> Path:
     return DEFAULT_CONFIG if DEFAULT_CONFIG.exists() else resolve_config("human")
 
 
-def _named(files: list[Path], what: str = "the gesture file") -> dict[str, Path]:
+def named_inputs(files: list[Path], what: str = "the gesture file") -> dict[str, Path]:
+    """What each input file is, for an output that must not replace one (``refuse_overwriting``)."""
     return {f"{what} {i + 1}" if len(files) > 1 else what: f for i, f in enumerate(files)}
 
 
@@ -78,11 +79,11 @@ def run(args: argparse.Namespace) -> int:
     config = config_path(args.config)
     files = [Path(g) for g in args.gestures]  # always files here, whatever their suffix
     if args.output:
-        check_target_output(args.output, {"the body config": config, **_named(files)})
+        check_target_output(args.output, {"the body config": config, **named_inputs(files)})
     body = load_body(config)
     score = compile_score(files, body, dominant=args.dominant, search_path=args.lexicon)
     if args.output:  # the files it read on the way: imports and lexicon gestures
-        check_target_output(args.output, _named([Path(f) for f in score.files], "the gesture file"))
+        check_target_output(args.output, named_inputs([Path(f) for f in score.files], "the gesture file"))
     for w in score.warnings:
         print(f"smhw compile: warning: {w}", file=sys.stderr)
     if args.timeline:

@@ -139,8 +139,9 @@ def read_source(path: Path) -> Source:
     source = Source.from_file(path, EXPECTED)
     if not is_gesture_file(path) and _is_toml(source.text):
         raise ConfigError(
-            "this is a TOML file (a target file or a config?), not a gesture file: smhw compile takes "
-            "gesture files (*.gesture, docs/gestures.md); smhw play and smhw generate take target files",
+            "this is a TOML file (a target file or a config?), not a gesture file (*.gesture, "
+            "docs/gestures.md), which smhw compile and smhw preview take; smhw play and smhw generate "
+            "take target files",
             file=path,
         )
     return source

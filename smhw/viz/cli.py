@@ -65,7 +65,7 @@ def run_plot(args: argparse.Namespace) -> int:
 def run_preview(args: argparse.Namespace) -> int:
     from smhw.errors import ConfigError
     from smhw.fileio import refuse_overwriting
-    from smhw.gesture.cli import config_path
+    from smhw.gesture.cli import config_path, named_inputs
     from smhw.gesture.library import check_lexicon_dirs
     from smhw.model.config import load_body
     from smhw.viz.preview import preview
@@ -75,7 +75,7 @@ def run_preview(args: argparse.Namespace) -> int:
         raise ConfigError(f"must be 1-60 frames per second (got {args.fps})", key="--fps")
     config = config_path(args.config)
     files = [Path(g) for g in args.gestures]  # always files here, whatever their suffix
-    inputs: dict[str, str | Path | None] = {f"the gesture file {f}": f for f in files}
+    inputs: dict[str, str | Path | None] = {**named_inputs(files)}
     inputs["the body config"] = config
     refuse_overwriting(args.output, inputs, key="--output")
     body = load_body(config)
