@@ -81,6 +81,8 @@ def test_a_puppet_with_two_buses_is_served_one_bus_at_a_time(serve: Servers, tmp
     assert "testarm has no bus 'left'; its buses are b, main" in err
     err = _serve_fails("--puppet", str(two), "--servo", "1=xl430-w250", cwd=tmp_path)
     assert "--servo: not with --puppet" in err
+    err = _serve_fails("--puppet", str(two), "--bus", "b", "--faults", "drop@1:0.1", cwd=tmp_path)
+    assert "--faults: 'drop@1:0.1': no servo 1 on bus 'b'; bus 'b' has IDs 3, 4" in err
     done = subprocess.Popen(
         [SMHW, "sim", "serve", "--puppet", str(two), "--bus", "b"],
         stdout=subprocess.PIPE,
