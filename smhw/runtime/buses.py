@@ -21,12 +21,12 @@ from pathlib import Path
 from typing import Any, Generic, TypeVar
 
 from smhw import protocol
-from smhw.drivers import ServoBus, open_bus
+from smhw.drivers import PortError, ServoBus, open_bus
 from smhw.drivers.url import parse_bus_url
 from smhw.errors import ConfigError
 from smhw.runtime.arguments import argument, on_command_line
 from smhw.runtime.clock import SPIN_S, Clock, MonotonicClock, VirtualClock
-from smhw.runtime.config import Puppet, Servo
+from smhw.runtime.config import SPEAKS, URL_FOR, Puppet, Servo
 from smhw.sim import SimBus
 from smhw.sim.clock import VirtualClock as SimClock
 from smhw.sim.config import BusSpec as SimBusSpec
@@ -221,7 +221,13 @@ def open_links(puppet: Puppet, targets: Mapping[str, BusTarget]) -> list[Link]:
                 options["latency_ms"] = spec.latency_ms if spec.latency_ms is not None else SIM_LATENCY_MS
                 bus = open_bus(target, **options)
             else:
-                bus = _open_url(name, target, spec.baud, spec.retries, spec.latency_ms)
+                try:
+                    bus = _open_url(name, target, spec.baud, spec.retries, spec.latency_ms)
+                except PortError as exc:  # name the bus: a puppet with two adapters has two ports
+                    message = f"bus {name!r}: {exc}"
+                    if target == spec.url and puppet.path is not None:
+                        raise load_toml(puppet.path).error(("buses", name, "url"), message) from exc
+                    raise PortError(message, port=exc.port) from exc
                 sim = getattr(bus, "sim", None)
             members = [i for i, s in enumerate(puppet.servos) if s.bus == name]
             if sim is None:
@@ -245,20 +251,6 @@ def open_links(puppet: Puppet, targets: Mapping[str, BusTarget]) -> list[Link]:
     return links
 
 
-_SPEAKS = {
-    "dxl2": "Dynamixel protocol 2.0",
-    "dxl1": "Dynamixel protocol 1.0",
-    "sts": "Feetech",
-    "scs": "Feetech",
-}
-_URL_FOR = {
-    "dxl2": "a dynamixel:// URL (protocol 2 is its default: no ?protocol=1)",
-    "dxl1": "a dynamixel:// URL with ?protocol=1",
-    "sts": "a feetech:// URL",
-    "scs": "a feetech:// URL",
-}
-
-
 def _check_driver(
     name: str, bus: ServoBus, servos: Sequence[Servo], target: object, owns: bool, config: Path | None
 ) -> None:
@@ -276,8 +268,8 @@ def _check_driver(
     if owns:
         bus.close()
     message = (
-        f"bus {name!r}: {who} speak {_SPEAKS[protocol]}, which {target} ({_SPEAKS[bus.protocol]}) "
-        f"cannot talk to; give {_URL_FOR[protocol]}"
+        f"bus {name!r}: {who} speak {SPEAKS[protocol]}, which {target} ({SPEAKS[bus.protocol]}) "
+        f"cannot talk to; give {URL_FOR[protocol]}"
     )
     if config is not None:
         raise load_toml(config).error(("buses", name, "url"), message)

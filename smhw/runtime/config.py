@@ -305,18 +305,20 @@ def _check_buses(file: TomlFile, spec: PuppetSpec) -> None:
         check_bus(sim_spec, locate)
 
 
-_SPEAKS = {
+SPEAKS = {
     "dxl2": "Dynamixel protocol 2.0",
     "dxl1": "Dynamixel protocol 1.0",
     "sts": "Feetech",
     "scs": "Feetech",
 }
-_URL_FOR = {
+"""What each servo protocol is, in messages (the two Feetech families share one driver)."""
+URL_FOR = {
     "dxl2": "a dynamixel:// URL (protocol 2 is its default: no ?protocol=1)",
     "dxl1": "a dynamixel:// URL with ?protocol=1",
     "sts": "a feetech:// URL",
     "scs": "a feetech:// URL",
 }
+"""The bus URL that talks to each servo protocol, in messages."""
 
 
 def url_driver_problem(bus: str, url: str, servos: Sequence[tuple[str, ServoModel]]) -> str | None:
@@ -337,7 +339,7 @@ def url_driver_problem(bus: str, url: str, servos: Sequence[tuple[str, ServoMode
         speaks = "sts"
     else:
         return None
-    wrong = [(name, m) for name, m in servos if _SPEAKS[m.protocol] != _SPEAKS[speaks]]
+    wrong = [(name, m) for name, m in servos if SPEAKS[m.protocol] != SPEAKS[speaks]]
     if not wrong:
         return None
     by_model: dict[str, list[str]] = {}
@@ -346,8 +348,8 @@ def url_driver_problem(bus: str, url: str, servos: Sequence[tuple[str, ServoMode
     who = ", ".join(f"{', '.join(names)} ({model})" for model, names in by_model.items())
     protocol = wrong[0][1].protocol
     return (
-        f"bus {bus!r}: {who} speak {_SPEAKS[protocol]}, which {url} ({_SPEAKS[speaks]}) cannot talk "
-        f"to; give {_URL_FOR[protocol]}"
+        f"bus {bus!r}: {who} speak {SPEAKS[protocol]}, which {url} ({SPEAKS[speaks]}) cannot talk "
+        f"to; give {URL_FOR[protocol]}"
     )
 
 

@@ -77,3 +77,20 @@ def test_no_progress_bar_before_the_buses_are_open(tmp_path: Path) -> None:
     played = _play("--bus", "sim", "--duration", "0.2", cwd=tmp_path)  # the bar is there otherwise
     assert played.returncode == 0, played.stderr
     assert "ramp-in" in played.stderr and "done" in played.stderr
+
+
+def test_a_port_that_cannot_be_opened_is_named_with_its_bus(tmp_path: Path) -> None:
+    """A puppet with two adapters has two ports: 'serial port ... does not exist' alone did not say
+    which bus, nor the config line the URL came from."""
+    from smhw.drivers import PortError
+    from smhw.runtime import play
+
+    with pytest.raises(PortError, match=rf"^bus 'main': serial port {NO_PORT} does not exist"):
+        play(load_puppet(ARM), [], {"main": f"dynamixel://{NO_PORT}"}, duration=0.1)
+    text = ARM.read_text().replace("baud = 1_000_000", f'baud = 1_000_000\nurl = "dynamixel://{NO_PORT}"', 1)
+    config = tmp_path / "arm.toml"
+    config.write_text(text)
+    line = next(i for i, t in enumerate(text.splitlines(), 1) if t.startswith("url = "))
+    with pytest.raises(ConfigError) as info:
+        play(load_puppet(config), [], {"main": f"dynamixel://{NO_PORT}"}, duration=0.1)
+    assert str(info.value).startswith(f"{config}:{line}: buses.main.url: bus 'main': serial port {NO_PORT}")
