@@ -48,11 +48,13 @@ def test_a_single_lexicon_directory_is_one_directory(tmp_path: Path) -> None:
 
 
 def test_the_cli_names_its_own_flag_for_a_missing_lexicon(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
+    monkeypatch.setenv("SMHW_CONFIG_DIR", str(tmp_path / "cfg"))
     src = tmp_path / "g.gesture"
     src.write_text(HOLD)
-    for cmd in (["compile", str(src)], ["preview", str(src), "-o", str(tmp_path / "g.png")]):
+    play = ["play", str(src), "--config", "signer", "--bus", "sim"]
+    for cmd in (["compile", str(src)], ["preview", str(src), "-o", str(tmp_path / "g.png")], play):
         assert main([*cmd, "-L", str(tmp_path / "nodir")]) == 2
         assert "--lexicon: " in capsys.readouterr().err
 
