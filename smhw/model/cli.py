@@ -8,6 +8,13 @@ import time
 import warnings
 from typing import Any
 
+DEFAULT_LENGTH_HELP = (
+    "the later of the end of the last movement the targets imply + 0.5 s and the last target + its hold + 1 s"
+)
+"""How long a run is by default (smhw.model.generate.default_duration's SETTLE_AFTER_MOVEMENT and
+SETTLE, written out so that ``--help`` need not import the model; smhw play says the same,
+tests/runtime/test_cli_help.py holds them equal)."""
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
@@ -30,8 +37,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--duration",
         type=float,
         metavar="S",
-        help="run length (default: until the last movement the targets imply is over, at least the last "
-        "target + its hold + 1 s; a default longer than 10 minutes is refused)",
+        help=f"run length (default: {DEFAULT_LENGTH_HELP}; a default over 10 minutes is refused)",
     )
     p.add_argument("--record", metavar="OUT.csv", help="CSV file to write")
     p.add_argument(
@@ -82,9 +88,9 @@ class _Progress:
 
 def run(args: argparse.Namespace) -> int:
     from smhw.bundled import resolve_config
-    from smhw.fileio import refuse_overwriting
+    from smhw.fileio import refuse_overwriting, refuse_recording_over
     from smhw.gesture.library import compile_gesture, is_gesture_file
-    from smhw.model.config import load_body
+    from smhw.model.config import body_inputs, load_body
     from smhw.model.generate import generate
     from smhw.model.targets import load_targets
 
@@ -95,6 +101,8 @@ def run(args: argparse.Namespace) -> int:
             args.record, {"the targets": args.targets, "the body config": config}, key="--record"
         )
     body = load_body(config)
+    if args.record is not None:  # and the files the body builds on, named as the flag
+        refuse_recording_over(args.record, {"the targets": args.targets, **body_inputs(body)}, key="--record")
     if is_gesture_file(args.targets):
         targets = compile_gesture(args.targets, body)
     else:

@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Literal
 
 from smhw.errors import ConfigError
 from smhw.fileio import refuse_overwriting
+from smhw.model.cli import DEFAULT_LENGTH_HELP
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -28,9 +29,8 @@ REFRESH_SLACK_S = 0.7e-3
 
 
 DURATION_HELP = (
-    "show length (default, as smhw generate: the later of the end of the last movement the targets "
-    "imply + 0.5 s and the last target + its hold + 1 s; on --bus sim a default over 10 minutes is "
-    "refused; inf: until stopped, in real time)"
+    f"show length (default, as smhw generate: {DEFAULT_LENGTH_HELP}; on --bus sim a default over 10 "
+    "minutes is refused; inf: until stopped, in real time)"
 )
 """The figures are smhw.model.generate's SETTLE_AFTER_MOVEMENT, SETTLE and MAX_DEFAULT_DURATION,
 written out so that ``smhw --help`` need not import the model (tests/runtime/test_cli_help.py

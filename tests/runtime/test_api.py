@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import subprocess
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -20,7 +21,7 @@ from smhw.runtime import CheckContext, CycleInfo, Finding, Puppet, Session, load
 from smhw.runtime.arguments import command_line
 from smhw.runtime.session import SessionError
 
-from .conftest import ARM, REACH, sims_for
+from .conftest import ARM, REACH, SMHW, sims_for
 
 
 def _torque(sims: dict, puppet: Puppet) -> list[int]:
@@ -115,6 +116,25 @@ def test_generate_refuses_to_record_over_its_body_config_or_targets(tmp_path: Pa
     generate(body, targets, duration=2.5, record=out)
     generate(body, targets, duration=2.5, record=out)  # an earlier recording: replaced
     assert out.read_text().startswith("t,")
+
+
+def test_smhw_generate_names_its_flag_for_a_base_body_config(tmp_path: Path) -> None:
+    """The CLI names --record (Python's generate() names record=), for every file the body builds
+    on, before anything is run."""
+    _layered(tmp_path)
+    targets_file = tmp_path / "reach.toml"
+    targets_file.write_text(REACH.read_text())
+    base = tmp_path / "inner.toml"
+    before = base.read_bytes()
+    done = subprocess.run(
+        [SMHW, "generate", str(targets_file), "--config", str(tmp_path / "body.toml"), "--record", str(base)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 2
+    assert f"smhw generate: error: --record: {base} is the base body config" in done.stderr, done.stderr
+    assert base.read_bytes() == before
 
 
 # ---- torque-safe whatever the caller passes -----------------------------------------------------
