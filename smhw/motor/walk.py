@@ -119,7 +119,7 @@ def run_program(
     """Run ``compiled`` offline from the rest pose at t = 0 until it ends (or ``max_time``)."""
     check_rate(compiled, rate)
     if not (math.isfinite(max_time) and max_time > 0):
-        raise ConfigError(f"must be a positive number of seconds (got {max_time})", key="--max-time")
+        raise ConfigError(f"must be a positive number of seconds (got {max_time})", key=_argument("max_time"))
     body = compiled.body
     ctl = Controller(body)
     ex = Executor(compiled)
@@ -201,9 +201,18 @@ def min_rate(compiled: CompiledProgram) -> float:
     return CYCLES_PER_TARGET / shortest[0] if shortest else 1.0
 
 
-def check_rate(compiled: CompiledProgram, rate: float, key: str = "--rate") -> None:
+def _argument(name: str) -> str:
+    """``name`` as an error names it: the Python parameter, or inside ``smhw walk`` its flag."""
+    from smhw.runtime.arguments import argument
+
+    return argument(name)
+
+
+def check_rate(compiled: CompiledProgram, rate: float, key: str | None = None) -> None:
     """A control rate the program can run at: finite, at most MAX_RATE, and fast enough for its
-    shortest target (CYCLES_PER_TARGET cycles)."""
+    shortest target (CYCLES_PER_TARGET cycles). ``key``: how the error names the rate (default
+    ``rate``, ``--rate`` in ``smhw walk``)."""
+    key = key or _argument("rate")
     if not (math.isfinite(rate) and 0 < rate <= MAX_RATE):
         raise ConfigError(f"must be within (0, {MAX_RATE:g}] Hz (got {rate})", key=key)
     lowest = min_rate(compiled)

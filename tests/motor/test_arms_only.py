@@ -19,7 +19,7 @@ from smhw.motor import api as mp
 from smhw.motor.compiler import compile_program
 from smhw.motor.errors import ProgramRunError
 from smhw.motor.executor import Executor
-from smhw.motor.walk import ProgramHook
+from smhw.motor.walk import ProgramHook, run_program
 from smhw.motor.world import KinematicWorld, WorldSpec
 from smhw.runtime import load_puppet, play, simulated_buses
 
@@ -111,3 +111,16 @@ def test_the_program_builders_say_what_they_build() -> None:
     for name, fn in inspect.getmembers(mp, inspect.isfunction):
         if fn.__module__ == mp.__name__ and not name.startswith("_"):
             assert fn.__doc__, f"smhw.motor.api.{name} has no docstring"
+
+
+def test_run_program_names_its_parameters_and_smhw_walk_its_flags(
+    human: Body, capsys: pytest.CaptureFixture[str]
+) -> None:
+    compiled = compile_program(WAVE, human)
+    world = KinematicWorld(human)
+    with pytest.raises(ConfigError, match=r"^max_time: must be a positive number"):
+        run_program(compiled, world, max_time=-1)
+    with pytest.raises(ConfigError, match=r"^rate: must be within"):
+        run_program(compiled, world, rate=0)
+    assert main(["walk", "human", "--max-time", "-1"]) == 2
+    assert "--max-time: must be a positive number" in capsys.readouterr().err
