@@ -16,6 +16,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.signal import savgol_filter
 
+from smhw.motorlaws import MotorLawError
+
 F64 = NDArray[np.float64]
 
 
@@ -179,9 +181,19 @@ def shannon_id(distance: float, width: float) -> float:
 
 
 def settle_time(t: ArrayLike, positions: ArrayLike, target: ArrayLike, radius: float) -> float:
-    """First time after which the end point stays within ``radius`` of ``target`` (inf if it never does)."""
+    """First time after which the end point stays within ``radius`` of ``target`` (inf if it never does).
+
+    ``radius`` is a finite length > 0 (a negative one made every sample 'outside': inf, silently);
+    ``positions`` has one point per time."""
+    if not (isinstance(radius, int | float) and math.isfinite(radius) and radius > 0):
+        raise MotorLawError(f"settle_time: radius must be a finite length > 0 (got {radius!r})")
     tt = np.asarray(t, dtype=float)
-    d = np.linalg.norm(np.asarray(positions, dtype=float) - np.asarray(target, dtype=float), axis=1)
+    pts = np.asarray(positions, dtype=float)
+    if tt.ndim != 1 or tt.size == 0 or pts.ndim != 2 or pts.shape[0] != tt.size:
+        raise MotorLawError(
+            f"settle_time: needs one position per time (got {tt.size} times, positions {pts.shape})"
+        )
+    d = np.linalg.norm(pts - np.asarray(target, dtype=float), axis=1)
     outside = np.nonzero(d > radius)[0]
     if outside.size == 0:
         return float(tt[0])
