@@ -25,7 +25,7 @@ from smhw.calibration.data import (
 from smhw.calibration.problems import CalibrationError, Problem
 from smhw.errors import ConfigError
 from smhw.runtime.buses import rest_angle
-from smhw.runtime.config import Puppet, PuppetSpec, Servo, joint_limit_image, load_puppet
+from smhw.runtime.config import Puppet, PuppetSpec, Servo, joint_limit_image, load_puppet, require_name
 from smhw.servos import get_model
 from smhw.tomlconf import load as load_toml
 
@@ -39,6 +39,7 @@ def load_uncalibrated(path: str | Path) -> Puppet:
     whatever calibration file exists."""
     path = resolve_config(path)
     file = load_toml(path)
+    require_name(file)  # as load_puppet: the suggestion, not "name: required key is missing"
     spec = file.validate(PuppetSpec)
     neutral = Calibration(
         puppet=spec.name,

@@ -138,7 +138,6 @@ def puppet_bus(args: argparse.Namespace) -> tuple[SimBus, str]:
     The servos are the ones ``smhw play --bus sim`` plays on (:func:`smhw.runtime.simulated_buses`:
     the calibration's EEPROM, the body's rest pose inside the calibrated range), moved onto a
     real-time bus: one builder for both, so what plays on ``--bus sim`` plays on the pty."""
-    from smhw.runtime.arguments import command_line
     from smhw.runtime.buses import simulated_buses
     from smhw.runtime.config import load_puppet
     from smhw.sim.bus import SimBus
@@ -162,8 +161,7 @@ def puppet_bus(args: argparse.Namespace) -> tuple[SimBus, str]:
     if name not in puppet.buses:
         raise ConfigError(f"{puppet.name} has no bus {name!r}; its buses are {', '.join(names)}", key="--bus")
     faults = {name: args.faults} if args.faults else None
-    with command_line():  # its errors name --faults and --seed, not the Python parameters
-        virtual = simulated_buses(puppet, faults=faults, seed=args.seed or 0)[name]
+    virtual = simulated_buses(puppet, faults=faults, seed=args.seed or 0)[name]
     bus = SimBus(
         virtual.servos, baudrate=virtual.baudrate, faults=virtual.faults, clock=MonotonicClock(), name=name
     )

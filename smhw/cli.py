@@ -15,6 +15,7 @@ from collections.abc import Callable, Iterable, Sequence
 from typing import Any, TextIO, cast
 
 from smhw import __version__
+from smhw.arguments import command_line
 from smhw.errors import SmhwError
 
 COMMANDS: dict[str, str] = {
@@ -108,7 +109,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             sys.stdout.flush()
             return 2
         try:
-            code = int(func(args) or 0)
+            with command_line():  # errors name the command's flags, not the Python parameters
+                code = int(func(args) or 0)
         except SmhwError as exc:
             print(f"smhw {args.command}: error: {exc}", file=sys.stderr)
             code = 2

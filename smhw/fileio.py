@@ -52,9 +52,10 @@ def refuse_overwriting(output: str | Path, inputs: Mapping[str, str | Path | Non
         same = out.resolve() == given.resolve()
         if not same and out.exists() and given.exists():
             same = os.path.samefile(out, given)
-        if same:
+        if same:  # the input's own path only when it is written another way (a link, ../)
+            also = "" if str(given) == str(output) else f" ({given})"
             raise ConfigError(
-                f"{output} is {what} ({given}): the output would overwrite it; give another file", key=key
+                f"{output} is {what}{also}: the output would overwrite it; give another file", key=key
             )
 
 

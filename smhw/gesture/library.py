@@ -263,12 +263,12 @@ def check_joint_speed(joint_speed: float | None) -> None:
 def check_lexicon_dirs(search_path: str | Path | Sequence[str | Path], key: str | None = None) -> list[Path]:
     """The lexicon directories (a single path is one directory); an error under ``key`` (the
     caller's name for them) for one that is not a directory. None: ``search_path`` for a Python
-    caller, ``--lexicon`` inside a command (``smhw play``, smhw.runtime.arguments.command_line)."""
+    caller, ``--lexicon`` inside a command (``smhw play``, smhw.arguments.command_line)."""
     dirs = [Path(search_path)] if isinstance(search_path, str | Path) else [Path(d) for d in search_path]
     for d in dirs:
         if not d.is_dir():
             if key is None:
-                from smhw.runtime.arguments import on_command_line  # only on this error path
+                from smhw.arguments import on_command_line  # only on this error path
 
                 key = "--lexicon" if on_command_line() else "search_path"
             raise ConfigError(f"{d}: no such lexicon directory", key=key)

@@ -146,13 +146,6 @@ def _body(config: str) -> tuple[Body, float]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from smhw.runtime.arguments import command_line
-
-    with command_line():  # the shared checks name this command's flags (--rate, --max-time)
-        return _run(args)
-
-
-def _run(args: argparse.Namespace) -> int:
     from smhw.motor import gait
     from smhw.motor.parser import load_program
     from smhw.motor.walk import (

@@ -203,7 +203,7 @@ def min_rate(compiled: CompiledProgram) -> float:
 
 def _argument(name: str) -> str:
     """``name`` as an error names it: the Python parameter, or inside ``smhw walk`` its flag."""
-    from smhw.runtime.arguments import argument
+    from smhw.arguments import argument
 
     return argument(name)
 

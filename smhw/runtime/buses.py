@@ -21,10 +21,10 @@ from pathlib import Path
 from typing import Any, Generic, TypeVar
 
 from smhw import protocol
+from smhw.arguments import argument, on_command_line
 from smhw.drivers import PortError, ServoBus, open_bus
 from smhw.drivers.url import parse_bus_url
 from smhw.errors import ConfigError
-from smhw.runtime.arguments import argument, on_command_line
 from smhw.runtime.clock import SPIN_S, Clock, MonotonicClock, VirtualClock
 from smhw.runtime.config import SPEAKS, URL_FOR, Puppet, Servo
 from smhw.sim import SimBus

@@ -223,13 +223,6 @@ def _quiet_console(**kwargs: object) -> Console:
 
 def run_release(args: argparse.Namespace) -> int:
     """``smhw release``: torque off everywhere, without a show; exit 1 if a servo did not acknowledge."""
-    from smhw.runtime.arguments import command_line
-
-    with command_line():
-        return _release(args)
-
-
-def _release(args: argparse.Namespace) -> int:
     import dataclasses
     import sys
 
@@ -307,8 +300,6 @@ def run(args: argparse.Namespace) -> int:
 
     from rich.logging import RichHandler
 
-    from smhw.runtime.arguments import command_line
-
     err = _quiet_console(stderr=True)
     out = _quiet_console()
     # The runtime's warnings go to the progress console for this command only; the logger is
@@ -318,7 +309,7 @@ def run(args: argparse.Namespace) -> int:
     log.handlers[:] = [RichHandler(console=err, show_path=False, show_time=False)]
     log.propagate = False
     try:
-        with warnings.catch_warnings(), command_line():  # errors name the flags, not parameters
+        with warnings.catch_warnings():
             _warnings_to(err)
             return _run(args, err, out)
     finally:

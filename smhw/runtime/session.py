@@ -35,6 +35,7 @@ from typing import Literal, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from smhw.arguments import argument, on_command_line
 from smhw.drivers import BusError, CorruptReplyError, GroupRead, NoReplyError, PortError, TorqueError
 from smhw.drivers.results import ServoHealth
 from smhw.errors import ConfigError, SmhwError
@@ -46,7 +47,6 @@ from smhw.model.generate import check_default_length, default_duration
 from smhw.model.recording import RecordingError
 from smhw.model.targets import Target
 from smhw.realtime import PRIORITY_MAX, RealtimeScheduling
-from smhw.runtime.arguments import argument, on_command_line
 from smhw.runtime.buses import BusTarget, Link, LockStep, Outcome, clock_for, open_links
 from smhw.runtime.checks import (
     PATIENCE,

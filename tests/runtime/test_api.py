@@ -13,12 +13,12 @@ import numpy as np
 import pytest
 
 import smhw.sim
+from smhw.arguments import command_line
 from smhw.errors import ConfigError, SmhwError
 from smhw.model.config import body_files, load_body
 from smhw.model.generate import generate
 from smhw.model.targets import Target, load_targets
 from smhw.runtime import CheckContext, CycleInfo, Finding, Puppet, Session, load_puppet, play, simulated_buses
-from smhw.runtime.arguments import command_line
 from smhw.runtime.session import SessionError
 
 from .conftest import ARM, REACH, SMHW, sims_for

@@ -59,6 +59,13 @@ def test_a_puppet_config_needs_a_name(tmp_path: Path) -> None:
         f'{tmp_path / "puppet.toml"}: name: a puppet config needs a name, e.g. name = "puppet"'
     )
     assert "calibration/NAME.toml" in message
+    # smhw release and calibrate read the config uncalibrated: the same message, not pydantic's
+    from smhw.calibration.puppet import load_uncalibrated
+
+    with pytest.raises(
+        ConfigError, match=r'puppet.toml: name: a puppet config needs a name, e.g. name = "puppet"'
+    ):
+        load_uncalibrated(tmp_path / "puppet.toml")
 
 
 @pytest.mark.parametrize(

@@ -25,11 +25,13 @@ def test_a_target_file_is_not_a_gesture_for_preview(
     assert "smhw compile takes" not in err
 
 
-def test_an_output_over_the_gesture_names_it_once_as_each(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_an_output_over_the_gesture_names_it_once(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     src = tmp_path / "x.gesture"
     src.write_text((ROOT / "configs" / "gestures" / "yes.gesture").read_text())
     assert main(["preview", str(src), "-o", str(src)]) == 2
     err = capsys.readouterr().err
-    assert f"--output: {src} is the gesture file ({src})" in err and err.count(str(src)) == 2
+    assert f"--output: {src} is the gesture file: the output would overwrite it" in err
+    assert err.count(str(src)) == 1
+    # written another way (a relative path), the input's own path is given too
+    assert main(["preview", str(src), "-o", f"{tmp_path}/../{tmp_path.name}/x.gesture"]) == 2
+    assert f"is the gesture file ({src})" in capsys.readouterr().err

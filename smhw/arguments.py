@@ -16,8 +16,8 @@ _FLAGS: ContextVar[bool] = ContextVar("smhw_command_line", default=False)
 
 @contextlib.contextmanager
 def command_line() -> Iterator[None]:
-    """Within it, errors name the command-line flags. A command must run its work inside it
-    (``smhw play``: around ``_run`` in smhw.runtime.cli), or its errors name the Python parameters."""
+    """Within it, errors name the command-line flags. ``smhw``'s entry point (smhw.cli.main) runs
+    every command inside it; outside, errors name the Python parameters."""
     token = _FLAGS.set(True)
     try:
         yield
