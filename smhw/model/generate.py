@@ -181,7 +181,7 @@ def generate(
         if recorder is not None:
             recorder.close()
     seconds = time.perf_counter() - start
-    _warn_unreached(ctl, targets, ids, n_ticks / tick_rate)
+    warn_unreached(ctl, targets, ids, n_ticks / tick_rate)
     final = {c.name: ctl.status(c.name) for c in body.chains}
     return GenerateResult(n_ticks, written + (1 if recorder else 0), n_ticks / tick_rate, seconds, final)
 
@@ -191,9 +191,11 @@ STILL = 0.01
 (one stretched toward a target out of reach still creeps at about 1e-3 rad/s)."""
 
 
-def _warn_unreached(ctl: Controller, targets: Sequence[Target], ids: Sequence[int], run_for: float) -> None:
-    """Say why a chain's last target was not reached: the run ended before the movement the
-    targets imply, the chain was still moving, or it came to rest short (out of reach, limits)."""
+def warn_unreached(ctl: Controller, targets: Sequence[Target], ids: Sequence[int], run_for: float) -> None:
+    """Say why a chain's last target was not reached at the end of a run of ``run_for`` s (an
+    :class:`UnreachableTargetWarning` each): the run ended before the movement the targets imply,
+    the chain was still moving, or it came to rest short (held by an angle target, out of reach,
+    limits). ``ids`` are ``ctl.add(targets)``'s. smhw generate and smhw play both say it."""
     last: dict[str, int] = {}
     for tg, ident in zip(targets, ids, strict=True):
         last[tg.chain] = ident

@@ -43,7 +43,7 @@ from smhw.fileio import check_output, refuse_recording_over
 from smhw.model.chains import Body
 from smhw.model.config import body_inputs
 from smhw.model.controller import Controller
-from smhw.model.generate import check_default_length, default_duration
+from smhw.model.generate import check_default_length, default_duration, warn_unreached
 from smhw.model.recording import RecordingError
 from smhw.model.targets import Target
 from smhw.realtime import PRIORITY_MAX, RealtimeScheduling
@@ -363,6 +363,9 @@ class Session:
         self.recorder: RuntimeRecorder | None = None
         self.recording_error: str | None = None
         self.hooks: list[CycleHook] = []
+        self._targets: Sequence[Target] = ()
+        self._target_ids: list[int] = []
+        """The show's targets and their ids in the controller (for the end-of-show warnings)."""
         self._show_k0 = 0
         self._ramp: Ramp | None = None
         self._prev_goal_angles: F64 | None = None
@@ -646,6 +649,8 @@ class Session:
                     progress(self, self._t(k), self.duration)
                 if pacer.enabled:  # real time only: no clock reading for nothing on a virtual clock
                     pacer.idle(self.slack())
+            if self.reason == "finished" and not self.hooks:  # (hooks may add targets of their own)
+                warn_unreached(self.controller, self._targets, self._target_ids, self.duration)
         except BaseException as exc:
             self.reason = "error"
             if isinstance(exc, SmhwError):  # a message the caller reports (smhw play: "error: ...")
@@ -677,7 +682,8 @@ class Session:
         warm_up(self.body, targets)
         self.limiter.warm_up()
         ctl = self.controller
-        ctl.add(targets)
+        self._targets = targets
+        self._target_ids = ctl.add(targets)
         self.duration = default_duration(targets, body=self.body) if duration is None else float(duration)
         self.hooks = list(hooks)
         extra = hook_columns(self.body, self.hooks)

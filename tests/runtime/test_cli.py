@@ -561,5 +561,9 @@ def test_an_unreachable_target_is_one_plain_warning_line(tmp_path: Path) -> None
     r = _play(str(show), "--config", str(ARM), "--bus", "sim", "--quiet", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     lines = [line for line in r.stderr.splitlines() if "warning" in line.lower()]
-    assert len(lines) == 1 and lines[0].startswith("smhw play: warning: "), r.stderr
+    assert all(line.startswith("smhw play: warning: ") for line in lines), r.stderr
+    assert sum("beyond its reach" in line for line in lines) == 1, r.stderr  # once, not per check
+    # and at the end, as smhw generate says it: the last target was not reached, and why
+    assert sum("the last target (t = 1.6 s) was not reached" in line for line in lines) == 1, r.stderr
+    assert len(lines) == 2
     assert "UnreachableTargetWarning" not in r.stderr and ".py:" not in r.stderr

@@ -98,10 +98,11 @@ def test_smhw_play_takes_priority_and_the_summary_says_what_the_loop_ran_at(
         capture_output=True, text=True, cwd=tmp_path, timeout=120,
     )  # fmt: skip
     assert r.returncode == 0, r.stderr
-    if "not permitted" in r.stdout:  # no right to it here: said, and the show still ran
-        assert "the show ran with the normal scheduler" in r.stdout
+    said = " ".join(r.stdout.split())  # the summary wraps at 80 columns wherever its numbers end
+    if "not permitted" in said:  # no right to it here: said, and the show still ran
+        assert "the show ran with the normal scheduler" in said
     else:
-        assert "real-time priority 20 (SCHED_FIFO)" in r.stdout
+        assert "real-time priority 20 (SCHED_FIFO)" in said
     bad = subprocess.run(
         [SMHW, "play", str(REACH), "--config", str(ARM), "--bus", "sim", "--priority", "120"],
         capture_output=True, text=True, cwd=tmp_path, timeout=120,
