@@ -12,6 +12,7 @@ directly.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
@@ -93,6 +94,8 @@ class Body:
 
     name: str
     chains: tuple[Chain, ...]
+    files: tuple[Path, ...] = field(default=(), compare=False)
+    """The files it was built from (:func:`smhw.model.config.body_files`); () for a body built in code."""
 
     @property
     def chain_names(self) -> tuple[str, ...]:

@@ -10,7 +10,6 @@ map; they call :func:`build_body` on their own parsed file. Every mistake is rep
 from __future__ import annotations
 
 import math
-import weakref
 from dataclasses import replace
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -405,27 +404,16 @@ def build_body(file: TomlFile, spec: BodySpec | None = None, *, stature: float |
                 "reach: lengths are in m (0.18, not 180 mm)"
                 + (" and here fractions of the stature" if spec.length_unit == "stature" else ""),
             )
-    body = Body(spec.name, _parent_first(file, built))
     urdfs = [referenced(file.path, cs.urdf) for cs in spec.chains.values() if cs.urdf is not None]
-    _remember(body, (file.path.resolve(), *bases, *(p for p in urdfs if p is not None)))
-    return body
-
-
-_FILES: dict[int, tuple[Path, ...]] = {}
-"""The files each body built by :func:`build_body` was read from, by ``id`` (a Body holds numpy
-arrays: it cannot be a dictionary key); an entry goes when its body does."""
-
-
-def _remember(body: Body, files: tuple[Path, ...]) -> None:
-    _FILES[id(body)] = tuple(dict.fromkeys(files))
-    weakref.finalize(body, _FILES.pop, id(body), None)
+    files = (file.path.resolve(), *bases, *(p for p in urdfs if p is not None))
+    return Body(spec.name, _parent_first(file, built), files=tuple(dict.fromkeys(files)))
 
 
 def body_files(body: Body) -> tuple[Path, ...]:
     """The files ``body`` was built from: its config first, then each ``base`` it builds on (in
     order) and any URDF a chain reads; empty for a body built in code. An output must never
     replace one of them (a recording over ``human.toml``)."""
-    return _FILES.get(id(body), ())
+    return body.files
 
 
 def body_inputs(body: Body, first: str = "the body config") -> dict[str, Path]:

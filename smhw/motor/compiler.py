@@ -209,7 +209,7 @@ class _Compiler:
                     ) from None
                 chains[name] = replace(chains[name], loop=params)
                 out.setdefault(name, {}).update(settings)
-        self.body = Body(self.body.name, tuple(chains[c.name] for c in self.body.chains))
+        self.body = replace(self.body, chains=tuple(chains[c.name] for c in self.body.chains))
         return out
 
     def override_hint(self, exprs: Sequence[Expr]) -> str | None:
