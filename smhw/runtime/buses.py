@@ -26,7 +26,7 @@ from smhw.drivers import PortError, ServoBus, open_bus
 from smhw.drivers.url import parse_bus_url
 from smhw.errors import ConfigError
 from smhw.runtime.clock import SPIN_S, Clock, MonotonicClock, VirtualClock
-from smhw.runtime.config import SPEAKS, URL_FOR, Puppet, Servo
+from smhw.runtime.config import Puppet, Servo, wrong_driver_message
 from smhw.sim import SimBus
 from smhw.sim.clock import VirtualClock as SimClock
 from smhw.sim.config import BusSpec as SimBusSpec
@@ -257,20 +257,12 @@ def _check_driver(
     """The config's servo models must be ones the URL's driver can talk to: a Feetech arm behind a
     ``dynamixel://`` URL would otherwise just "not answer", every servo of it. ``config``: the
     puppet file, when the URL came from its ``[buses.NAME] url``."""
-    wrong = [s for s in servos if not bus.speaks(s.model)]
+    wrong = [(s.name, s.model) for s in servos if not bus.speaks(s.model)]
     if not wrong:
         return
-    protocol = wrong[0].model.protocol  # one family per bus (checked when the config was loaded)
-    by_model: dict[str, list[str]] = {}
-    for s in wrong:
-        by_model.setdefault(s.model.name, []).append(s.name)
-    who = ", ".join(f"{', '.join(names)} ({model})" for model, names in by_model.items())
     if owns:
         bus.close()
-    message = (
-        f"bus {name!r}: {who} speak {SPEAKS[protocol]}, which {target} ({SPEAKS[bus.protocol]}) "
-        f"cannot talk to; give {URL_FOR[protocol]}"
-    )
+    message = wrong_driver_message(name, target, bus.protocol, wrong)
     if config is not None:
         raise load_toml(config).error(("buses", name, "url"), message)
     raise ConfigError(message, key=_buses())

@@ -340,15 +340,21 @@ def url_driver_problem(bus: str, url: str, servos: Sequence[tuple[str, ServoMode
     else:
         return None
     wrong = [(name, m) for name, m in servos if SPEAKS[m.protocol] != SPEAKS[speaks]]
-    if not wrong:
-        return None
+    return wrong_driver_message(bus, url, speaks, wrong) if wrong else None
+
+
+def wrong_driver_message(
+    bus: str, target: object, speaks: str, wrong: Sequence[tuple[str, ServoModel]]
+) -> str:
+    """Why ``target`` (a URL or an open bus, whose driver speaks protocol ``speaks``) cannot talk
+    to the ``wrong`` (name, model) servos of ``bus``, and the URL to give instead."""
     by_model: dict[str, list[str]] = {}
     for name, m in wrong:
         by_model.setdefault(m.name, []).append(name)
     who = ", ".join(f"{', '.join(names)} ({model})" for model, names in by_model.items())
-    protocol = wrong[0][1].protocol
+    protocol = wrong[0][1].protocol  # one family per bus (checked when the config was loaded)
     return (
-        f"bus {bus!r}: {who} speak {SPEAKS[protocol]}, which {url} ({SPEAKS[speaks]}) cannot talk "
+        f"bus {bus!r}: {who} speak {SPEAKS[protocol]}, which {target} ({SPEAKS[speaks]}) cannot talk "
         f"to; give {URL_FOR[protocol]}"
     )
 
