@@ -94,7 +94,7 @@ class Body:
 
     name: str
     chains: tuple[Chain, ...]
-    files: tuple[Path, ...] = field(default=(), compare=False)
+    files: tuple[Path, ...] = field(default=(), compare=False, repr=False)
     """The files it was built from (:func:`smhw.model.config.body_files`); () for a body built in code."""
 
     @property
