@@ -75,6 +75,13 @@ def _wire_bound(result: PlayResult) -> list[str]:
     return [f"bus {f.wire_bound!r}" for f in result.findings if f.wire_bound is not None]
 
 
+def _startup_warnings(result: PlayResult) -> str:
+    """The start-up warnings as a count: their full text was logged before the show (Session.start),
+    where the operator can still stop it; printing it again here only doubled every warning."""
+    n = len(result.findings)
+    return f", start-up warnings {n} (printed before the show)" if n else ""
+
+
 def print_summary(result: PlayResult, console: Console) -> None:
     """Totals, the faults, then every servo: worst tracking error, clamps, missed reads, fault."""
     t = result.timing
@@ -96,6 +103,7 @@ def print_summary(result: PlayResult, console: Console) -> None:
         + (f"; real-time priority {result.priority} (SCHED_FIFO)" if result.priority else ""),
         f"faults {len(result.faults)}, clamped goals {result.clamps}, "
         f"{_retries(result)}"
+        + _startup_warnings(result)
         + (f", slow reads postponed {result.slow_postponed} times" if result.slow_postponed else "")
         + (f", recording {result.recording} ({result.rows} rows)" if result.recording else ""),
     ]
@@ -116,10 +124,10 @@ def print_summary(result: PlayResult, console: Console) -> None:
         console.print(
             f"[yellow]hint:[/] {100 * t.overrun_fraction:.1f} % of the deadlines were missed: "
             f"{' and '.join(slow_buses)} {'is' if len(slow_buses) == 1 else 'are'} too slow for "
-            f"{1 / t.period:g} Hz (the start-up warning below: the position read and goal write take "
-            "most of the period on the wire); raise the baud rate (\\[buses.NAME] baud, written to the "
-            "servos by smhw setup-motors), split them over more buses, or lower the rate (--rate, "
-            "runtime.rate)"
+            f"{1 / t.period:g} Hz (its start-up warning, printed before the show: the position read "
+            "and goal write take most of the period on the wire); raise the baud rate (\\[buses.NAME] "
+            "baud, written to the servos by smhw setup-motors), split them over more buses, or lower "
+            "the rate (--rate, runtime.rate)"
         )
     elif not result.virtual and t.overrun_fraction > BUSY_HOST and 2 * retried >= t.overruns:
         console.print(  # a retry first waits out a reply timeout: the bus, not the CPU, is late
@@ -133,8 +141,6 @@ def print_summary(result: PlayResult, console: Console) -> None:
             "programs want the CPU, --priority 50 (runtime.priority) runs the loop at real-time "
             "priority (docs/runtime.md, 'Real-time priority')"
         )
-    for f in result.findings:
-        console.print(f"[yellow]start-up warning:[/] {f}")
     for line in fault_lines(result.faults):
         console.print(f"[red]fault:[/] {line}")
     wide = console.width >= 110
