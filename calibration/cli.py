@@ -269,16 +269,10 @@ class _LateInterrupt:
 
     @classmethod
     def install(cls) -> _LateInterrupt:
-        import signal
-        import threading
-
-        from smhw.calibration.flow import STOP_SIGNALS
+        from smhw import stop_signals
 
         guard = cls()
-        if threading.current_thread() is threading.main_thread():
-            for sig in (getattr(signal, n) for n in STOP_SIGNALS if hasattr(signal, n)):
-                if signal.getsignal(sig) not in (signal.SIG_IGN, None):  # nohup's SIGHUP stays ignored
-                    signal.signal(sig, guard)
+        stop_signals.install(guard)
         return guard
 
     def __call__(self, signum: int, frame: object) -> None:

@@ -23,18 +23,16 @@ raises :class:`ServoLostError` naming it.
 
 from __future__ import annotations
 
-import contextlib
 import math
 import shutil
-import signal
-import threading
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
 from pydantic import ValidationError
 
+from smhw import stop_signals
 from smhw.calibration.data import Calibration, ServoCalibration, save
 from smhw.calibration.eeprom import expected_registers, write_registers
 from smhw.calibration.offsets import Encoder, Placement, PlacementError, encoder_of, place
@@ -148,32 +146,12 @@ class CommitInterrupted(KeyboardInterrupt):
         self.restored = tuple(restored)
 
 
-STOP_SIGNALS = ("SIGINT", "SIGTERM", "SIGHUP")
-
-
-@contextlib.contextmanager
-def stop_signals_noted() -> Iterator[list[int]]:
-    """Inside, Ctrl-C, SIGTERM and SIGHUP are noted (the list yielded), not raised: for a step that
-    must not be cut in two, such as the EEPROM rollback (a logout sends SIGHUP, then SIGTERM).
-    Signals that are ignored stay ignored; off the main thread nothing changes."""
-    arrived: list[int] = []
-    if threading.current_thread() is not threading.main_thread():
-        yield arrived
-        return
-
-    def note(signum: int, frame: object) -> None:
-        arrived.append(signum)
-
-    old = {}
-    for sig in (getattr(signal, n) for n in STOP_SIGNALS if hasattr(signal, n)):
-        handler = signal.getsignal(sig)
-        if handler is not signal.SIG_IGN and handler is not None:
-            old[sig] = signal.signal(sig, note)
-    try:
-        yield arrived
-    finally:
-        for sig, handler in old.items():
-            signal.signal(sig, handler)
+def stop_signals_noted() -> stop_signals.handling[stop_signals.Noted]:
+    """``with stop_signals_noted() as arrived:`` inside, Ctrl-C, SIGTERM and SIGHUP are noted (in
+    ``arrived``), not raised: for a step that must not be cut in two, such as the EEPROM rollback (a
+    logout sends SIGHUP, then SIGTERM). Signals that are ignored stay ignored; off the main thread
+    nothing changes (smhw.stop_signals)."""
+    return stop_signals.handling(stop_signals.Noted())
 
 
 class Calibrator:

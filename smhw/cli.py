@@ -12,13 +12,12 @@ import atexit
 import contextlib
 import importlib
 import os
-import signal
 import sys
 import threading
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any, TextIO, cast
 
-from smhw import __version__
+from smhw import __version__, stop_signals
 from smhw.arguments import command_line
 from smhw.errors import SmhwError
 
@@ -102,7 +101,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     to stdout (``smhw docs > /dev/full``) ends with "smhw COMMAND: cannot write to standard output:
     REASON" and 2, like the commands' other output errors.
     """
-    saved = _stop_signals_interrupt()  # first: imports and config loading take a second or more
+    # first: imports and config loading take a second or more
+    if argv is not None:  # called in-process (not the console script): its handlers back at the end
+        with stop_signals.handling(stop_signals.raise_interrupt):
+            return _main(argv)
+    stop_signals.install(stop_signals.raise_interrupt)
+    return _main(None)
+
+
+def _main(argv: Sequence[str] | None) -> int:
     words = list(sys.argv[1:] if argv is None else argv)
     command = _command_word(words)
     name = f"smhw {command}" if command in COMMANDS else "smhw"
@@ -144,35 +151,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 141
     finally:
         sys.stdout = stdout
-        if argv is not None:  # called in-process (not the console script): its handlers back
-            _restore_signals(saved)
-
-
-STOP_SIGNALS: tuple[str, ...] = ("SIGINT", "SIGTERM", "SIGHUP")
-"""The signals that end a command as Ctrl-C does (those this platform has)."""
-
-
-def _stop_signals() -> list[signal.Signals]:
-    return [getattr(signal, n) for n in STOP_SIGNALS if hasattr(signal, n)]
-
-
-def _raise_interrupt(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt
-
-
-def _stop_signals_interrupt() -> dict[signal.Signals, Any]:
-    """SIGTERM and SIGHUP raise KeyboardInterrupt, as SIGINT does (Python's own handler); returns
-    the handlers they had. A signal ignored when the process started stays ignored: ``nohup``
-    ignores SIGHUP, a shell's background job SIGINT. Only the main thread can set handlers."""
-    if threading.current_thread() is not threading.main_thread():
-        return {}
-    saved: dict[signal.Signals, Any] = {}
-    for sig in _stop_signals():
-        old = signal.getsignal(sig)
-        saved[sig] = old
-        if sig != signal.SIGINT and old is not signal.SIG_IGN:
-            signal.signal(sig, _raise_interrupt)
-    return saved
 
 
 def _late_signals(*, exiting: bool = False) -> None:
@@ -189,17 +167,10 @@ def _late_signals(*, exiting: bool = False) -> None:
     if threading.current_thread() is not threading.main_thread():
         return
     _late_seen.clear()
-    for sig in _stop_signals():
-        if signal.getsignal(sig) is not signal.SIG_IGN:
-            signal.signal(sig, _late_handler)
+    stop_signals.install(_late_handler)
     if exiting:
-        atexit.unregister(_ignore_stop_signals)  # (once)
-        atexit.register(_ignore_stop_signals)
-
-
-def _ignore_stop_signals() -> None:
-    for sig in _stop_signals():
-        signal.signal(sig, signal.SIG_IGN)
+        atexit.unregister(stop_signals.ignore)  # (once)
+        atexit.register(stop_signals.ignore)
 
 
 _late_seen: list[int] = []
@@ -209,12 +180,6 @@ def _late_handler(signum: int, frame: object) -> None:
     if _late_seen:
         os._exit(130)
     _late_seen.append(signum)
-
-
-def _restore_signals(saved: dict[signal.Signals, Any]) -> None:
-    for sig, handler in saved.items():
-        if handler is not None:  # (None: a handler not set from Python; nothing to put back)
-            signal.signal(sig, handler)
 
 
 class _StdoutFailed(OSError):

@@ -27,7 +27,7 @@ import math
 import signal
 import threading
 import time
-from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import FrameType
@@ -36,6 +36,7 @@ from typing import Literal, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from smhw import stop_signals
 from smhw.arguments import argument, on_command_line
 from smhw.drivers import BusError, CorruptReplyError, GroupRead, NoReplyError, PortError, TorqueError
 from smhw.drivers.results import ServoHealth
@@ -1389,37 +1390,22 @@ def check_duration(duration: float | None, clock: Clock | None = None) -> None:
         )
 
 
-HANG_UP = getattr(signal, "SIGHUP", None)
-"""The terminal went away (no such signal on Windows)."""
-
-
-@contextlib.contextmanager
-def interrupt_handlers(session: Session) -> Iterator[None]:
+def interrupt_handlers(session: Session) -> stop_signals.handling[stop_signals.Handler]:
     """SIGINT and SIGTERM stop the show per policy, a second one turns torque off at once; SIGHUP
     stops it per policy too.
 
     SIGHUP is the terminal going away (a closed window, a dropped SSH session): by default it
     kills the process on the spot, leaving every servo holding its last goal with torque on. A
-    process started with ``nohup`` ignores it, and keeps ignoring it here."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
+    process started with ``nohup`` ignores it, and keeps ignoring it here. SIGINT and SIGTERM are
+    taken even if ignored: a show always stops on them."""
 
     def handler(signum: int, frame: FrameType | None) -> None:
-        if signum == HANG_UP:
+        if signum == stop_signals.HANG_UP:
             session.hang_up()
         else:
             session.interrupt()
 
-    signals = [signal.SIGINT, signal.SIGTERM]
-    if HANG_UP is not None and signal.getsignal(HANG_UP) is not signal.SIG_IGN:
-        signals.append(HANG_UP)
-    old = {sig: signal.signal(sig, handler) for sig in signals}
-    try:
-        yield
-    finally:
-        for sig, h in old.items():
-            signal.signal(sig, h)
+    return stop_signals.handling(handler, even_if_ignored=(signal.SIGINT, signal.SIGTERM))
 
 
 def play(
