@@ -233,7 +233,10 @@ class SimServo:
         ambient: float = AMBIENT,
         t: float = 0.0,
     ) -> None:
-        ticks = start_ticks(model, position, position_ticks)
+        try:
+            ticks = start_ticks(model, position, position_ticks)
+        except SimSettingError as exc:
+            raise SimSettingError(f"servo {servo_id} ({model.name}): {exc}") from None
         self.model = model
         self._layout = layout(model)
         # register names of the roles read on every packet or physics step, looked up once
@@ -1508,7 +1511,10 @@ def start_ticks(model: ServoModel, position: float | None, position_ticks: float
     """The encoder count a servo starts at, from ``position`` (rad, control-table scale: 0 rad is
     tick 0) or ``position_ticks``; default mid-range. The one definition for the Python API and
     sim config files. A position must be finite and, in rad, one the servo can be sent to (its
-    Goal Position range), which also catches an encoder count given as ``position``."""
+    Goal Position range), which also catches a large encoder count given as ``position``. In
+    Python an integer ``position`` (other than 0, the same place either way) is refused: 20 is
+    an encoder count far more often than 20 rad. (A sim config file's ``position`` is a TOML
+    float field: its integers are read as rad, as the file's comment says.)"""
     if position is not None and position_ticks is not None:
         raise SimSettingError("give position (rad) or position_ticks, not both")
     if position_ticks is not None:
@@ -1519,6 +1525,11 @@ def start_ticks(model: ServoModel, position: float | None, position_ticks: float
         return float(position_ticks)
     if position is None:
         return float(model.position_center)
+    if isinstance(position, numbers.Integral) and not isinstance(position, bool) and position != 0:
+        raise SimSettingError(
+            f"position is in rad, as a float; {position} is an integer, which reads as an encoder "
+            f"count: give position_ticks={position} for ticks, or position={position}.0 for rad"
+        )
     goal = model.register(model.roles["goal_position"])
     lo = (goal.min if goal.min is not None else 0) * model.position_scale
     hi = (goal.max if goal.max is not None else 2 * model.position_center) * model.position_scale

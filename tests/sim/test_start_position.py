@@ -7,6 +7,7 @@ import math
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from smhw.errors import ConfigError
@@ -39,19 +40,41 @@ def test_the_file_and_the_api_start_the_shaft_at_the_same_place(
 def test_an_encoder_count_given_as_position_is_refused() -> None:
     with pytest.raises(
         SimSettingError,
-        match=r"^position must be a number within -50.2624..50.2624 rad \(sts3215's Goal Position",
+        match=r"^servo 3 \(sts3215\): position must be a number within -50.2624..50.2624 rad "
+        r"\(sts3215's Goal Position",
     ):
-        make_servo(STS, 3, position=1000)
+        make_servo(STS, 3, position=1000.0)
     assert make_servo(STS, 3, position_ticks=1000).present_position == 1000
-    with pytest.raises(SimSettingError, match=r"^give position \(rad\) or position_ticks, not both$"):
+    with pytest.raises(
+        SimSettingError, match=r"^servo 3 \(sts3215\): give position \(rad\) or position_ticks, not both$"
+    ):
         make_servo(STS, 3, position=1.0, position_ticks=1000)
+
+
+@pytest.mark.parametrize(
+    ("model", "count"), [("sts3215", 20), ("xl430-w250", 1000), ("xl430-w250", np.int64(7))]
+)
+def test_an_integer_position_is_refused_even_within_the_rad_range(model: str, count: object) -> None:
+    """An int reads as an encoder count, yet 20 was taken as 20 rad (three turns) on an STS3215,
+    1000 as 1000 rad on an XL430 (inside its extended position range). ``position`` takes rad as
+    a float; 0 means the same shaft place either way (0 rad is tick 0) and is kept."""
+    m = get_model(model)
+    with pytest.raises(
+        SimSettingError,
+        match=rf"^servo 5 \({model}\): position is in rad, as a float; {count} is an integer, "
+        rf"which reads as an encoder count: give position_ticks={count} for ticks, or "
+        rf"position={count}.0 for rad$",
+    ):
+        make_servo(m, 5, position=count)  # type: ignore[arg-type]
+    assert make_servo(m, 5, position=0).actual == make_servo(m, 5, position=0.0).actual == 0.0
+    assert make_servo(m, 5, position=1.2).actual == pytest.approx(1.2 / m.position_scale)
 
 
 @pytest.mark.parametrize("value", [math.nan, math.inf])
 def test_non_finite_positions_are_refused_in_the_api(value: float) -> None:
-    with pytest.raises(SimSettingError, match=r"^position must be a number within"):
+    with pytest.raises(SimSettingError, match=r"^servo 1 \(sts3215\): position must be a number within"):
         make_servo(STS, 1, position=value)
-    with pytest.raises(SimSettingError, match=r"^position_ticks must be a finite encoder count"):
+    with pytest.raises(SimSettingError, match=r"^servo 1 \(sts3215\): position_ticks must be a finite"):
         make_servo(STS, 1, position_ticks=value)
 
 
