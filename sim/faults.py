@@ -262,23 +262,8 @@ def _parse_item(item: str, where: str) -> Fault:
         return Fault(
             kind, ids, probability=_probability(p, where), delay=parse_time(d, where=where), text=item
         )
-    elif kind == "unplug":
-        if ids is None:
-            raise ConfigError(f"{item!r}: say which servos, e.g. unplug@2:1s-2s", key=where)
-        t1, dash, t2 = args.partition("-")
-        start = parse_time(t1, where=where)
-        end = parse_time(t2, where=where) if dash and t2.strip() else None
-        if end is not None and end <= start:
-            raise ConfigError(f"{item!r}: the replug time must come after the unplug time", key=where)
-        return Fault(kind, ids, start=start, end=end, text=item)
-    elif kind == "hold":
-        if ids is None:
-            raise ConfigError(f"{item!r}: say which servos, e.g. hold@2:1s-3s", key=where)
-        t1, dash, t2 = args.partition("-")
-        start = parse_time(t1, where=where)
-        end = parse_time(t2, where=where) if dash and t2.strip() else None
-        if end is not None and end <= start:
-            raise ConfigError(f"{item!r}: the release time must come after the hold time", key=where)
+    elif kind in _SPANS:
+        start, end = _span(item, kind, ids, args, where)
         return Fault(kind, ids, start=start, end=end, text=item)
     elif kind == "heat":
         t, slash, c = args.partition("/")
@@ -296,6 +281,29 @@ def _parse_item(item: str, where: str) -> Fault:
         start = parse_time(t, where=where)
         duration = parse_time(d, where=where) if slash else DEFAULT_BROWNOUT
         return Fault(kind, None, start=start, end=start + duration, text=item)
+
+
+_SPANS = {
+    "unplug": ("1s-2s", "the replug time", "the unplug time"),
+    "hold": ("1s-3s", "the release time", "the hold time"),
+}
+"""The faults with a start and an optional end on named servos (``KIND@IDS:T1-T2``, no T2: for
+good): an example span for the error text, and what the two times are called."""
+
+
+def _span(
+    item: str, kind: str, ids: frozenset[int] | None, args: str, where: str
+) -> tuple[float, float | None]:
+    """The start and end (None: for good) of an ``unplug``/``hold`` item; its servos are required."""
+    example, end_name, start_name = _SPANS[kind]
+    if ids is None:
+        raise ConfigError(f"{item!r}: say which servos, e.g. {kind}@2:{example}", key=where)
+    t1, dash, t2 = args.partition("-")
+    start = parse_time(t1, where=where)
+    end = parse_time(t2, where=where) if dash and t2.strip() else None
+    if end is not None and end <= start:
+        raise ConfigError(f"{item!r}: {end_name} must come after {start_name}", key=where)
+    return start, end
 
 
 def check_servo_ids(
