@@ -33,9 +33,9 @@ import sys
 import termios
 import tty
 from collections.abc import Callable
-from types import FrameType
 from typing import Protocol
 
+from smhw import stop_signals
 from smhw.sim.clock import Clock, MonotonicClock
 
 SPIN = 100e-6
@@ -230,15 +230,9 @@ class PtyServer:
             os.close(wake_w)
 
     def serve_until_signalled(self) -> None:
-        handlers = {sig: signal.signal(sig, self._on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
-        try:
+        stopping = (signal.SIGINT, signal.SIGTERM)
+        with stop_signals.handling(self.stop, stopping, even_if_ignored=stopping):
             self.serve()
-        finally:
-            for sig, handler in handlers.items():
-                signal.signal(sig, handler)
-
-    def _on_signal(self, signum: int, frame: FrameType | None) -> None:
-        self._stop = True
 
     def _step(self, wake_r: int) -> None:
         """Wait for the client's bytes or the next write, whichever comes first; handle it."""
