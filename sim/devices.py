@@ -14,7 +14,7 @@ chain: a ``drop`` is a reply lost on its way to the host, which the servos on th
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from itertools import repeat
 from typing import TYPE_CHECKING, NamedTuple, Protocol
 
@@ -90,10 +90,14 @@ def _by_id(bus: SimBus, t: float) -> Mapping[int, SimServo]:
     return bus.by_id(t)
 
 
-def _advanced(s: SimServo, t: float) -> bool:
-    """``s`` brought up to ``t`` (so its status error byte is today's, not the last packet's); True."""
-    s.advance(t)
-    return True
+def _up_to(servos: Iterable[SimServo], t: float) -> Iterator[SimServo]:
+    """Each of ``servos`` brought up to ``t`` just before it is yielded, so that the error byte
+    of the status it answers a PING or a corrupt packet with is its state now (an Alert since the
+    last packet), not the last packet's. The one home of that step for every protocol; lazy, so
+    each servo is advanced right before its own answer, as the firmware would."""
+    for s in servos:
+        s.advance(t)
+        yield s
 
 
 # -- Dynamixel Protocol 2.0 -----------------------------------------------------------------------
@@ -159,11 +163,8 @@ class Dxl2Device:
 
     def handle(self, bus: SimBus, packet: InstructionPacket | CorruptPacket, t: float) -> list[Reply]:
         if isinstance(packet, CorruptPacket):
-            return [
-                self._status(s, E2.CRC)
-                for s in _addressed(bus, packet.id, t, -1)
-                if s.status_return_level == 2 and _advanced(s, t)
-            ]
+            answering = (s for s in _addressed(bus, packet.id, t, -1) if s.status_return_level == 2)
+            return [self._status(s, E2.CRC) for s in _up_to(answering, t)]
         inst, pid, params = packet.instruction, packet.id, packet.params
         broadcast = pid == dxl2.BROADCAST_ID
         if inst in _BROADCAST_ONLY_P2:
@@ -172,8 +173,7 @@ class Dxl2Device:
         secondary = [] if broadcast else self._secondary(bus, pid, t, servos)
         replies: list[Reply] = []
         if inst == I2.PING:
-            for s in sorted(servos, key=lambda s: s.id):
-                s.advance(t)  # the error byte is the servo's state now (an Alert since the last packet)
+            for s in _up_to(sorted(servos, key=lambda s: s.id), t):
                 params_out = s.model.model_number.to_bytes(2, "little") + bytes((s.model.firmware,))
                 replies.append(self._status(s, 0, params_out))
             return replies
@@ -400,11 +400,8 @@ class Dxl1Device:
 
     def handle(self, bus: SimBus, packet: InstructionPacket | CorruptPacket, t: float) -> list[Reply]:
         if isinstance(packet, CorruptPacket):
-            return [
-                self._status(s, AX_CHECKSUM)
-                for s in _addressed(bus, packet.id, t, -1)
-                if s.status_return_level == 2 and _advanced(s, t)
-            ]
+            answering = (s for s in _addressed(bus, packet.id, t, -1) if s.status_return_level == 2)
+            return [self._status(s, AX_CHECKSUM) for s in _up_to(answering, t)]
         inst, pid, params = packet.instruction, packet.id, packet.params
         broadcast = pid == dxl1.BROADCAST_ID
         if inst == I1.SYNC_WRITE:
@@ -421,7 +418,8 @@ class Dxl1Device:
         if inst == I1.BULK_READ:
             return self._bulk_read(bus, params, t) if broadcast else []
         replies = []
-        for s in _addressed(bus, pid, t, dxl1.BROADCAST_ID):
+        addressed = _addressed(bus, pid, t, dxl1.BROADCAST_ID)
+        for s in _up_to(addressed, t) if inst == I1.PING else addressed:
             level, sid = s.status_return_level, s.id
             error, data, after = self._unicast(s, inst, params, t)
             if not broadcast and (inst == I1.PING or level == 2 or (level == 1 and inst == I1.READ)):
@@ -432,8 +430,7 @@ class Dxl1Device:
 
     def _unicast(self, s: SimServo, inst: int, params: bytes, t: float) -> tuple[int, bytes, _Later | None]:
         try:
-            if inst == I1.PING:
-                s.advance(t)  # the error byte is the servo's state now
+            if inst == I1.PING:  # handle() brought the servo up to t (_up_to)
                 return 0, b"", None
             if inst == I1.READ:
                 address, length = dxl1.parse_read(params)
@@ -549,7 +546,7 @@ class FeetechDevice:
             if inst == IF.PING:
                 if broadcast:
                     targets = [s for s in targets if s.model.protocol not in _NO_GROUP_REPLIES]
-                return [self._status(s) for s in targets if _advanced(s, t)]
+                return [self._status(s) for s in _up_to(targets, t)]
             replies = []
             for s in targets:
                 level, sid = s.status_return_level, s.id
