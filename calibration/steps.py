@@ -115,7 +115,7 @@ def load_steps(path: str | Path, puppet: Puppet) -> Steps:
     sim = spec.sim or SimSetup()
     for name in sim.servos:
         if name not in names:
-            raise file.error(("sim", "servos", name), _unknown(name, puppet))
+            raise file.error(("sim", "servos", name), puppet.no_servo(name))
     for name, mount in sim.servos.items():
         model = puppet.servo(name).model
         reg = model.role("homing_offset")
@@ -141,14 +141,10 @@ def load_steps(path: str | Path, puppet: Puppet) -> Steps:
         for table in ("hand", "unplug"):
             for name in getattr(step, table):
                 if name not in names:
-                    raise file.error(("step", i, table, name), _unknown(name, puppet))
+                    raise file.error(("step", i, table, name), puppet.no_servo(name))
     if last != len(order) - 1:
         raise file.error(("step",), f"the steps end at {order[last]!r}; they must go on to 'direction'")
     return Steps(file.path, spec.rate, sim, tuple(spec.step), file)
-
-
-def _unknown(name: str, puppet: Puppet) -> str:
-    return f"no servo {name!r} in {puppet.name}; its servos are {', '.join(s.name for s in puppet.servos)}"
 
 
 # ---- the simulator: puppet, mounts and a scripted hand -----------------------------------------

@@ -10,7 +10,6 @@ the same timing as parallel buses and keeps every run identical.
 
 from __future__ import annotations
 
-import difflib
 import math
 import operator
 import queue
@@ -140,12 +139,7 @@ def _start_angles(puppet: Puppet, given: Mapping[str, float] | None) -> dict[str
     names = [s.name for s in puppet.servos]
     for name, angle in (given or {}).items():
         if name not in names:
-            close = difflib.get_close_matches(str(name), names, n=1)
-            hint = f" (did you mean {close[0]!r}?)" if close else ""
-            raise ConfigError(
-                f"{puppet.name} has no servo {name!r}{hint}; its servos are {', '.join(names)}",
-                key="start_angles",
-            )
+            raise ConfigError(puppet.no_servo(name), key="start_angles")
         try:
             value = float(angle)
         except (TypeError, ValueError):

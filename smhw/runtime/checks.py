@@ -97,14 +97,13 @@ class CheckContext:
 
     def servo(self, servo: Servo | str) -> Servo:
         """The puppet's servo of that name (a Servo is taken as it is); an unknown name is an
-        SmhwError listing the puppet's servos."""
+        SmhwError naming the closest (:meth:`Puppet.no_servo`)."""
         if not isinstance(servo, str):
             return servo
         try:
             return self.puppet.servo(servo)
         except KeyError:
-            names = ", ".join(s.name for s in self.puppet.servos)
-            raise SmhwError(f"{self.puppet.name} has no servo {servo!r}; its servos are {names}") from None
+            raise SmhwError(self.puppet.no_servo(servo)) from None
 
     def link(self, servo: Servo | str) -> Link:
         return self._link_of[self.servo(servo).name]

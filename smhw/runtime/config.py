@@ -55,6 +55,7 @@ from smhw.servos import MODEL_NAMES, ServoModel, get_model
 from smhw.sim.config import BusSpec as SimBusSpec
 from smhw.sim.config import ServoSpec as SimServoSpec
 from smhw.sim.config import check_bus
+from smhw.textsource import suggest
 from smhw.tomlconf import KeyPath, Table, TomlFile, load
 
 Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
@@ -205,6 +206,12 @@ class Puppet:
             if s.name == name:
                 return s
         raise KeyError(name)
+
+    def no_servo(self, name: str) -> str:
+        """The message for a servo name this puppet lacks, the one text wherever a name is given
+        (a check's read, ``start_angles``, a calibration steps file): the closest names, else all."""
+        hint = suggest(str(name), [s.name for s in self.servos], "its servos")
+        return f"{self.name} has no servo {name!r}; {hint}"
 
     def on_bus(self, bus: str) -> tuple[Servo, ...]:
         return tuple(s for s in self.servos if s.bus == bus)

@@ -85,7 +85,7 @@ def test_steps_file_errors_name_file_line_and_key(
         _calibrate("--non-interactive", "--steps", str(bad), "--calibration", str(tmp_path / "c.toml")) == 2
     )
     err = capsys.readouterr().err
-    assert f"{bad}:" in err and "step[1].hand.elbow" in err and "no servo 'elbow' in so101" in err
+    assert f"{bad}:" in err and "step[1].hand.elbow" in err and "so101 has no servo 'elbow'" in err
 
     doc = steps_doc(puppet, {})
     doc["step"] = [doc["step"][1], doc["step"][0], doc["step"][2]]

@@ -279,7 +279,7 @@ def test_stop_reasons_and_pace_are_checked(arm: Puppet, reach: list[Target]) -> 
 
 def test_simulated_buses_check_start_angles_and_take_numpy_seeds(arm: Puppet) -> None:
     with pytest.raises(
-        ConfigError, match=r"start_angles: testarm has no servo 'elbw' \(did you mean 'elbow'\?\)"
+        ConfigError, match=r"start_angles: testarm has no servo 'elbw'; did you mean 'elbow'\?"
     ):
         simulated_buses(arm, {"elbw": 0.5})
     with pytest.raises(ConfigError, match="start_angles: elbow: must be a finite servo angle"):
