@@ -86,16 +86,23 @@ class Mangled:
     applied: list[str] = field(default_factory=list)
 
 
+def seed_number(seed: object, key: str = "seed") -> int:
+    """A random seed as an int: any integer (a numpy one too), not a float or a bool; the one
+    check for every seed (a fault plan's, ``simulated_buses``' and ``--seed``)."""
+    if isinstance(seed, bool):
+        raise ConfigError(f"must be an integer, not {seed!r}", key=key)
+    try:
+        return operator.index(seed)  # type: ignore[arg-type]
+    except TypeError:
+        raise ConfigError(f"must be an integer, not {seed!r}", key=key) from None
+
+
 class FaultPlan:
     """The faults of one bus, with its RNG. Empty plans cost nothing."""
 
     def __init__(self, faults: Iterable[Fault] = (), seed: int = 0) -> None:
         self.faults = tuple(faults)
-        try:
-            seed = operator.index(seed)  # an int or an integral numpy type
-        except TypeError:
-            raise ConfigError(f"{seed!r} is not an integer", key="seed") from None
-        self.rng = random.Random(seed)
+        self.rng = random.Random(seed_number(seed))
         self.bus_ids: Callable[[], Mapping[str, Iterable[int]]] | None = None
         """The IDs on the bus this plan belongs to, by bus name, now (set by the bus, which
         checks the plan against them): what :meth:`once` aims at must be there."""

@@ -11,7 +11,6 @@ the same timing as parallel buses and keeps every run identical.
 from __future__ import annotations
 
 import math
-import operator
 import queue
 import threading
 from collections.abc import Callable, Mapping, Sequence
@@ -31,6 +30,7 @@ from smhw.sim.clock import VirtualClock as SimClock
 from smhw.sim.config import BusSpec as SimBusSpec
 from smhw.sim.config import ServoSpec as SimServoSpec
 from smhw.sim.config import build_bus
+from smhw.sim.faults import seed_number
 from smhw.tomlconf import load as load_toml
 
 T = TypeVar("T")
@@ -121,16 +121,6 @@ def simulated_buses(
 def _buses() -> str:
     """The argument that gives the buses: ``buses`` of play/Session, ``--bus`` of a command."""
     return "--bus" if on_command_line() else "buses"
-
-
-def seed_number(seed: object, key: str = "seed") -> int:
-    """A random seed as an int: any integer (a numpy one too), not a float or a bool."""
-    if isinstance(seed, bool):
-        raise ConfigError(f"must be an integer, not {seed!r}", key=key)
-    try:
-        return operator.index(seed)  # type: ignore[arg-type]
-    except TypeError:
-        raise ConfigError(f"must be an integer, not {seed!r}", key=key) from None
 
 
 def _start_angles(puppet: Puppet, given: Mapping[str, float] | None) -> dict[str, float]:

@@ -32,8 +32,10 @@ def test_a_numpy_seed_is_a_seed_and_a_float_is_refused() -> None:
     a = sim_bus({1: "xl430-w250"}, faults="drop:0.5", seed=np.int64(2))
     b = sim_bus({1: "xl430-w250"}, faults="drop:0.5", seed=2)
     assert a.faults.rng.random() == b.faults.rng.random()
-    with pytest.raises(ConfigError, match=r"^seed: 2.5 is not an integer"):
+    with pytest.raises(ConfigError, match=r"^seed: must be an integer, not 2.5$"):
         sim_bus({1: "xl430-w250"}, seed=2.5)  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match=r"^seed: must be an integer, not True$"):  # was taken as 1
+        sim_bus({1: "xl430-w250"}, seed=True)
 
 
 @pytest.mark.parametrize(
