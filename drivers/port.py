@@ -32,7 +32,6 @@ class DriverPort(SdkPort):
         self._taps: list[bytearray] = []
         self._arrived = 0  # bytes received from the transport so far
         self._tx_end = 0.0  # ms on the transport clock when the bytes written so far leave the wire
-        self._deadline = transport.now()
 
     # -- smhw's own calls ------------------------------------------------------------------------
     def expect(self, nbytes: int, replies: int = 1, extra_ms: float = 0.0) -> None:
@@ -134,18 +133,7 @@ class DriverPort(SdkPort):
             return data + self._received(self.transport.read(length - len(data), self._deadline))
         return self._received(self.transport.read(max(0, int(length)), self._deadline))
 
-    def setPacketTimeoutMillis(self, msec: float) -> None:
-        # The deadline is kept in transport seconds, so a read that returns *at* it is a timeout
-        # (recomputing it from milliseconds can round short and spin on a virtual clock).
-        self.packet_start_time = self.getCurrentTime()
-        self.packet_timeout = float(msec)
-        self._deadline = self.transport.now() + float(msec) / 1000.0
-
-    def isPacketTimeout(self) -> bool:
-        if self.transport.now() >= self._deadline:
-            self.packet_timeout = 0
-            return True
-        return False
+    # setPacketTimeoutMillis and isPacketTimeout are SdkPort's: the deadline in transport seconds.
 
     def setPacketTimeout(self, packet_length: int) -> None:
         # The SDKs call this for one reply of ``packet_length`` bytes (their group reads are
