@@ -80,13 +80,14 @@ H = TypeVar("H", bound=Handler)
 class handling(Generic[H]):
     """``with handling(handler) as h:``: inside the block the stop signals (or ``signals``) go to
     ``handler`` (``h`` is it), by the rules above; when the block ends, by an exception too, the
-    previous handlers are back.
+    previous handlers are back. Blocks nest.
 
-    The end is safe against the signals themselves: one that arrives while the block is closing,
-    before the previous handlers are back, is held and handed to ``handler`` once they are (so a
-    handler that raises cannot cut the putting back short, and its exception comes out of the
-    ``with`` statement); one that arrives while they are being set (where the platform can hold
-    signals back: POSIX) waits and goes to the handler just put back. Blocks nest."""
+    Both ends are safe against the signals themselves, on any thread of the process. One that
+    comes while the block starts or ends is held, and handed to ``handler`` once its handlers
+    are set, or once the previous ones are back (so a handler that raises cannot cut the start
+    or the putting back short; its exception comes out of the ``with`` statement). A previous
+    handler, put back, may run at once and raise (a Ctrl-C as the block ends): the others are put
+    back all the same, then its exception comes out of the ``with`` statement."""
 
     def __init__(
         self, handler: H, signals: Iterable[int] = STOP_SIGNALS, *, even_if_ignored: Collection[int] = ()
@@ -98,36 +99,58 @@ class handling(Generic[H]):
         self._held: list[int] = []
 
     def __enter__(self) -> H:
-        self._saved = install(self._dispatch, self._signals, even_if_ignored=self._even_if_ignored)
+        if threading.current_thread() is not threading.main_thread():
+            return self.handler
+        try:
+            for sig in self._signals:
+                if _settable(sig, self._even_if_ignored):
+                    self._saved[sig] = signal.getsignal(sig)  # (first: a handler set is one to put back)
+                    signal.signal(sig, self._dispatch)
+            held, self._held = self._held, []
+            for signum in held:
+                self.handler(signum, None)
+        except BaseException:  # the previous handler of a signal that came just then, or this block's
+            self.__exit__(None, None, None)
+            raise
         return self.handler
 
     def _dispatch(self, signum: int, frame: FrameType | None) -> None:
         # Python runs a handler between two bytecodes of whatever frame is running: if that is
-        # this block's own __exit__ (its first instruction included, which no flag set in it could
-        # cover), the signal is held until the previous handlers are back.
-        if frame is not None and frame.f_code is _EXIT_CODE and frame.f_locals.get("self") is self:
-            self._held.append(signum)
-            return
+        # this block's own start or end, or a call made from them (the first instruction of its
+        # end included, which no flag set in it could cover), the signal is held.
+        running = frame
+        while running is not None:
+            if running.f_code in _ENDS and running.f_locals.get("self") is self:
+                self._held.append(signum)
+                return
+            running = running.f_back
         self.handler(signum, frame)
 
     def __exit__(
         self, kind: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
     ) -> None:
-        if not self._saved:
-            return
-        mask = signal.pthread_sigmask(signal.SIG_BLOCK, self._saved) if _CAN_HOLD else None
-        try:
-            for sig, previous in self._saved.items():
-                if previous is not None:  # (never: install leaves such a signal alone)
-                    signal.signal(sig, previous)
-            self._saved = {}
-            held, self._held = self._held, []
-            for signum in held:  # (a second exception, if any, names the first as its context)
-                self.handler(signum, None)
-        finally:
-            if mask is not None:
-                signal.pthread_sigmask(signal.SIG_SETMASK, mask)  # what waited goes to its handler now
+        raised = _put_back(self._saved)
+        held, self._held = self._held, []
+        for signum in held:
+            self.handler(signum, None)
+        if raised is not None:
+            raise raised
 
 
-_EXIT_CODE = handling.__exit__.__code__
-_CAN_HOLD = hasattr(signal, "pthread_sigmask")
+_ENDS = frozenset(f.__code__ for f in (handling.__enter__, handling.__exit__))
+"""The code of a block's start and end."""
+
+
+def _put_back(saved: Saved, raised: BaseException | None = None) -> BaseException | None:
+    """Set the handlers ``saved`` again, emptying it. A handler put back may run at once (a signal
+    that came meanwhile) and raise: the others are put back all the same, and its exception (the
+    first) is returned."""
+    try:
+        while saved:
+            sig, previous = next(iter(saved.items()))
+            if previous is not None:  # (never: install leaves such a signal alone)
+                signal.signal(sig, previous)
+            del saved[sig]
+        return raised
+    except BaseException as exc:  # (setting one twice is harmless)
+        return _put_back(saved, raised or exc)

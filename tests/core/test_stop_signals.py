@@ -138,29 +138,40 @@ def test_off_the_main_thread_nothing_changes() -> None:
     assert _handlers() == before
 
 
-_EXIT = handling.__exit__.__code__
+def _codes(*functions: Callable[..., Any]) -> frozenset[Any]:
+    """The code of ``functions`` and of what is defined in them (comprehensions)."""
+    todo = [f.__code__ for f in functions]
+    codes = set()
+    while todo:
+        code = todo.pop()
+        codes.add(code)
+        todo.extend(c for c in code.co_consts if hasattr(c, "co_code"))
+    return frozenset(codes)
 
 
-def _signal_at_instruction(n: int, sig: int, sent: list[int]) -> Callable[..., Any]:
-    """A trace function: at the n-th instruction of ``handling.__exit__``, ``sig`` arrives. Python
-    runs a signal's handler between two instructions of the running frame, so the handler set at
-    that moment is called with that frame; unless the thread holds the signal back (then it is
-    sent for real and waits). An exception from the handler comes out at that instruction."""
+START = _codes(handling.__enter__, stop_signals._settable)
+"""A block's start: what runs between ``with`` and its body."""
+END = _codes(handling.__exit__, stop_signals._put_back)
+"""A block's end."""
+
+
+def _signal_at_instruction(n: int, sig: int, sent: list[int], where: frozenset[Any]) -> Callable[..., Any]:
+    """A trace function: at the n-th instruction run in the code ``where``, ``sig`` arrives.
+    Python runs a signal's handler between two instructions of the main thread's running frame,
+    so the handler set at that moment is called with that frame; an exception from the handler
+    comes out at that instruction."""
     count = itertools.count()
 
     def instruction(frame: FrameType, event: str, arg: object) -> Any:
         if event == "opcode" and next(count) == n:
             sent.append(sig)
-            if sig in signal.pthread_sigmask(signal.SIG_BLOCK, []):
-                os.kill(os.getpid(), sig)
-            else:
-                handler = signal.getsignal(sig)
-                assert callable(handler)
-                handler(sig, frame)
+            handler = signal.getsignal(sig)
+            assert callable(handler)
+            handler(sig, frame)
         return instruction
 
     def call(frame: FrameType, event: str, arg: object) -> Any:
-        if frame.f_code is not _EXIT:
+        if frame.f_code not in where:
             return None
         frame.f_trace_lines = False
         frame.f_trace_opcodes = True
@@ -180,14 +191,16 @@ class _Outside(Noted):
         raise self.Raised
 
 
+@pytest.mark.parametrize("end", ["start", "end"])
 @pytest.mark.parametrize("kind", ["raise", "note"])
-def test_a_signal_at_any_instruction_of_the_blocks_end_is_handled_once_and_the_handlers_are_back(
-    kind: str,
+def test_a_signal_at_any_instruction_of_either_end_of_a_block_is_handled_once_and_the_handlers_are_back(
+    kind: str, end: str
 ) -> None:
-    """A stop signal can land anywhere in the block's end, its first instruction included. Wherever
-    it does, the previous handlers are back afterwards and the signal went to exactly one handler:
-    the block's (a KeyboardInterrupt out of the with statement, or noted) or the previous one (it
-    came once that was back; it raises too)."""
+    """A stop signal can land anywhere in the block's start or end, their first instructions
+    included. Wherever it does, the previous handlers are back after the with statement, and the
+    signal went to exactly one handler: the block's (a KeyboardInterrupt out of the with
+    statement, or noted) or the previous one (it came before the block, or once the previous
+    handlers were back; it raises too)."""
     outside = _Outside()
     signal.signal(signal.SIGTERM, outside)
     before = _handlers()
@@ -196,9 +209,15 @@ def test_a_signal_at_any_instruction_of_the_blocks_end_is_handled_once_and_the_h
         sent: list[int] = []
         block = handling(raise_interrupt if kind == "raise" else Noted())
         raised: type[BaseException] | None = None
+        tracer = _signal_at_instruction(n, signal.SIGTERM, sent, START if end == "start" else END)
         try:
-            with block:
-                sys.settrace(_signal_at_instruction(n, signal.SIGTERM, sent))
+            if end == "start":
+                sys.settrace(tracer)
+                with block:
+                    sys.settrace(None)
+            else:
+                with block:
+                    sys.settrace(tracer)
         except (KeyboardInterrupt, _Outside.Raised) as exc:
             raised = type(exc)
         finally:
@@ -206,7 +225,7 @@ def test_a_signal_at_any_instruction_of_the_blocks_end_is_handled_once_and_the_h
         if not sent:  # n is past the end
             break
         instructions += 1
-        assert all(signal.getsignal(s) is before[s] for s in before), n
+        assert all(signal.getsignal(s) is before[s] for s in before), (n, _handlers(), before)
         if kind == "raise":
             assert (raised is KeyboardInterrupt) + len(outside) == 1, (n, raised, outside)
         else:
