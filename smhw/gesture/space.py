@@ -52,6 +52,8 @@ _SITES: dict[str, tuple[float, float, float]] = {
     "shoulder": (0.818, 0.030, -1.0),
 }
 """-1 as a half-width: the shoulder joint's own lateral position."""
+HEAD_HEIGHT = _SITES["head"][0]
+"""Height of the head site as a fraction of stature (where the stick figure's head is drawn)."""
 _LATERAL_NORMAL = ("ear", "temple")
 """Sites whose surface faces sideways: depths are measured outward from the head."""
 

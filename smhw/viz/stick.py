@@ -16,18 +16,16 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from smhw.gesture.space import SHOULDER_HEIGHT
+from smhw.gesture.space import HEAD_HEIGHT, SHOULDER_HEIGHT
 from smhw.model import kinematics
 from smhw.model.chains import Body
 
 F64 = NDArray[np.float64]
 
-# the human figure, as fractions of the stature (the proportions of smhw.gesture.space)
+# the human figure's own parts, as fractions of the stature; its shoulders are the body's arm
+# mounts and its head and shoulder heights those of smhw.gesture.space
 HIPS_HEIGHT = 0.530
 HIP_HALF_WIDTH = 0.0955
-SHOULDER_HALF_WIDTH = 0.1295
-"""Half the biacromial width (0.259 H), the human model's shoulder joints."""
-HEAD_HEIGHT = 0.935
 HEAD_RADIUS = 0.065
 
 
@@ -103,23 +101,27 @@ def skeleton(body: Body, poses: Mapping[str, F64]) -> Skeleton:
     mounts = np.array([c.root_origin[:3, 3] for c in body.chains if c.root_chain is None]).reshape(-1, 3)
     head: tuple[F64, float] | None = None
     if body.stature is not None:
-        torso, head = human_torso(body.stature)
+        torso, head = human_torso(body, body.stature)
         strips.extend(("torso", pts) for pts in torso)
     return Skeleton(strips, mounts, head)
 
 
-def human_torso(stature: float) -> tuple[list[F64], tuple[F64, float]]:
+def human_torso(body: Body, stature: float) -> tuple[list[F64], tuple[F64, float]]:
     """Shoulder bar, spine, hips and neck strips and the head (centre, radius) of the human figure
-    of height ``stature``, in the human model's body frame (origin midway between the shoulders)."""
+    of height ``stature``, in the human model's body frame (origin on the shoulder line). The
+    shoulder bar runs from arm mount to arm mount through the neck: the shoulders are where the
+    body's arms are (its config), not a second copy of the proportion here; no arm, no bar."""
     h = stature
     neck = np.zeros(3)
     pelvis = np.array([0.0, 0.0, (HIPS_HEIGHT - SHOULDER_HEIGHT) * h])
-    shoulders = np.array([0.0, SHOULDER_HALF_WIDTH * h, 0.0])
+    arms = [c for c in body.chains if c.root_chain is None and _kind(body, c.name) == "arm"]
+    mounts = sorted((c.root_origin[:3, 3] for c in arms), key=lambda p: float(p[1]))
+    bar = [np.array([mounts[0], neck, mounts[-1]] if len(mounts) > 1 else [*mounts, neck])] if mounts else []
     hips = np.array([0.0, HIP_HALF_WIDTH * h, 0.0])
     centre = np.array([0.0, 0.0, (HEAD_HEIGHT - SHOULDER_HEIGHT) * h])
     radius = HEAD_RADIUS * h
     strips = [
-        np.array([neck - shoulders, neck, neck + shoulders]),
+        *bar,
         np.array([neck, pelvis]),
         np.array([pelvis - hips, pelvis, pelvis + hips]),
         np.array([neck, centre - [0.0, 0.0, radius]]),

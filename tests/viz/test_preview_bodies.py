@@ -130,3 +130,31 @@ def test_smhw_preview_of_the_duo_draws_it_and_says_what_its_arms_cannot_do(
     assert "'shape flat' is left out" in err
     with Image.open(out) as im:
         assert im.format == "PNG" and im.size[0] > 3 * im.size[1]
+
+
+def test_the_human_torso_reads_the_bodys_own_shoulders_and_the_head_site() -> None:
+    """One definition of each proportion: the shoulder bar ends where the body's arms are mounted
+    (the config's origins, not a copy of 0.1295 H in the drawing code), and the head is drawn at
+    the head site of smhw.gesture.space."""
+    import dataclasses
+
+    from smhw.gesture.space import HEAD_HEIGHT as HEAD_SITE
+    from smhw.gesture.space import SHOULDER_HEIGHT
+
+    human = load_body(HUMAN)
+    chains = []
+    for c in human.chains:  # shoulders 4 cm wider than the model's and 2 cm forward
+        if c.name in ("right_arm", "left_arm"):
+            origin = c.root_origin.copy()
+            origin[0, 3] += 0.02
+            origin[1, 3] += 0.04 if origin[1, 3] > 0 else -0.04
+            c = dataclasses.replace(c, root_origin=origin)
+        chains.append(c)
+    wide = dataclasses.replace(human, chains=tuple(chains))
+    skel = skeleton(wide, _rest(wide))
+    bar = next(pts for kind, pts in skel.strips if kind == "torso")
+    mounts = {a: wide.chain(a).root_origin[:3, 3] for a in ("right_arm", "left_arm")}
+    np.testing.assert_allclose(bar[0], mounts["right_arm"], atol=1e-12)
+    np.testing.assert_allclose(bar[-1], mounts["left_arm"], atol=1e-12)
+    assert skel.head is not None
+    assert skel.head[0][2] == pytest.approx((HEAD_SITE - SHOULDER_HEIGHT) * 1.75)
