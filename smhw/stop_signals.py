@@ -82,12 +82,14 @@ class handling(Generic[H]):
     ``handler`` (``h`` is it), by the rules above; when the block ends, by an exception too, the
     previous handlers are back. Blocks nest.
 
-    Both ends are safe against the signals themselves, on any thread of the process. One that
-    comes while the block starts or ends is held, and handed to ``handler`` once its handlers
-    are set, or once the previous ones are back (so a handler that raises cannot cut the start
-    or the putting back short; its exception comes out of the ``with`` statement). A previous
-    handler, put back, may run at once and raise (a Ctrl-C as the block ends): the others are put
-    back all the same, then its exception comes out of the ``with`` statement."""
+    Both ends are safe against the signals themselves, whichever thread the system hands them
+    to (so no signal mask is used: it holds back nothing another thread takes). One that comes
+    while the block starts or ends is held, and handed to ``handler`` once its handlers are set,
+    or once the previous ones are back (so a handler that raises cannot cut the start or the
+    putting back short; its exception comes out of the ``with`` statement). A previous handler,
+    put back, may run at once and raise (a Ctrl-C as the block ends): the others are put back all
+    the same, then its exception comes out of the ``with`` statement. (What Python cannot offer:
+    a second such raise within microseconds of the first can still cut the putting back short.)"""
 
     def __init__(
         self, handler: H, signals: Iterable[int] = STOP_SIGNALS, *, even_if_ignored: Collection[int] = ()
