@@ -5,7 +5,6 @@ the fixed-rate runtime and the command line. Hardware access lives in ``smhw.dri
 the simulated servo bus in ``smhw.sim`` and calibration in ``smhw.calibration``.
 """
 
-from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 # Imported straight from a source checkout (e.g. ``python -m smhw`` in the repository root), the
@@ -15,9 +14,20 @@ _checkout = Path(__file__).resolve().parent.parent
 if (_checkout / "pyproject.toml").is_file() and (_checkout / "sim" / "__init__.py").is_file():
     __path__.append(str(_checkout))
 
-try:
-    __version__ = version("smhw")
-except PackageNotFoundError:  # running from a source tree that was never installed
-    __version__ = "0.0.0+unknown"
-
 __all__ = ["__version__"]
+
+
+def __getattr__(name: str) -> str:
+    """``smhw.__version__``, looked up on first use: importlib.metadata costs about 30 ms, most of
+    what ``import smhw`` would cost, and every command (and the window before ``smhw.cli.main``
+    takes the stop signals) would pay it though only ``--version`` and a few files need it."""
+    if name != "__version__":
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        found = version("smhw")
+    except PackageNotFoundError:  # running from a source tree that was never installed
+        found = "0.0.0+unknown"
+    globals()["__version__"] = found
+    return found

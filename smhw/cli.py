@@ -17,7 +17,8 @@ import threading
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any, TextIO, cast
 
-from smhw import __version__, stop_signals
+import smhw
+from smhw import stop_signals
 from smhw.arguments import command_line
 from smhw.errors import SmhwError
 
@@ -57,7 +58,7 @@ def build_parser(command: str | None = None, *, commands: bool = True) -> argpar
         prog="smhw",
         description="Drive servo puppets (Dynamixel, Feetech) with a human-like sensory-motor model.",
     )
-    parser.add_argument("--version", action="version", version=f"smhw {__version__}")
+    parser.add_argument("--version", action=_Version, help="show smhw's version and exit")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     modules = (COMMANDS[command],) if command in COMMANDS else COMMAND_MODULES if commands else ()
     for name in modules:
@@ -69,6 +70,26 @@ def build_parser(command: str | None = None, *, commands: bool = True) -> argpar
 def _command_word(argv: Sequence[str]) -> str | None:
     """The subcommand named on the command line (the first word that is not an option)."""
     return next((a for a in argv if not a.startswith("-")), None)
+
+
+class _Version(argparse.Action):
+    """``--version``, with the version looked up only when it is asked for: the lookup
+    (importlib.metadata) costs about 30 ms, which every other command would pay at start-up."""
+
+    def __init__(self, option_strings: Sequence[str], dest: str, help: str | None = None) -> None:
+        super().__init__(
+            option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, nargs=0, help=help
+        )
+
+    def __call__(
+        self,
+        parser: argparse.ArgumentParser,
+        namespace: argparse.Namespace,
+        values: object,
+        option: str | None = None,
+    ) -> None:
+        print(f"smhw {smhw.__version__}")
+        parser.exit()
 
 
 class _Parser(argparse.ArgumentParser):
