@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from smhw.calibration.flow import Calibrator
 from smhw.calibration.puppet import load_uncalibrated
 from smhw.calibration.steps import load_steps
 from smhw.errors import ConfigError
@@ -32,3 +33,11 @@ def test_a_steps_file_naming_a_misspelt_servo_is_told_the_closest_name(
         "so101 has no servo 'xyz'; its servos are: elbow_flex, gripper, shoulder_lift, shoulder_pan, "
         "wrist_flex, wrist_roll"
     )
+
+
+def test_the_calibrator_names_an_unknown_servo_with_the_puppets_one_message() -> None:
+    puppet = load_uncalibrated(CONFIGS / "so101.toml")
+    with pytest.raises(KeyError) as got:
+        Calibrator(puppet, [], servos=["elbw_flex"])
+    assert got.value.args[0] == puppet.no_servo("elbw_flex")
+    assert "did you mean 'elbow_flex'" in got.value.args[0]
