@@ -155,6 +155,8 @@ class SimBus:
         self.faults.check_servo_ids({name: ids})  # a fault on a missing ID would never fire
         self.faults.bus_ids = lambda: {self.name: [s.id for s in self.servos]}
         self._events: list[Fault] = self.faults.events()
+        self._held: dict[int, list[SimServo]] = {}
+        """The servos each timed hold blocked (by the hold's id()), for its release."""
         self._pending_plugs: list[tuple[float, list[SimServo]]] = []
         self._parser = self.device.parser()
         self._parsed_to = 0  # parser stream position at the start of the current write
@@ -281,8 +283,13 @@ class SimBus:
                 if f.end is not None:
                     self._pending_plugs.append((f.end, group))
                     self._pending_plugs.sort(key=lambda p: p[0])
-            else:  # hold, its release, heat: on the servos themselves
-                strike(f, self.servos)
+            elif f.kind == "release":  # the servos its hold blocked, even if an ID changed since
+                strike(f, self._held.pop(id(f.ends), []))
+            else:  # hold, heat: on the servos themselves
+                group = [s for s in self.servos if f.applies_to(s.id)]
+                if f.kind == "hold" and f.end is not None:
+                    self._held[id(f)] = group
+                strike(f, group)
 
     def listeners(self, t: float) -> list[SimServo]:
         """Servos that hear the host at time ``t`` (plugged, booted, at the host's baud)."""

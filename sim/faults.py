@@ -70,6 +70,9 @@ class Fault:
     """``heat``: the ambient temperature it sets (°C)."""
     text: str = field(default="", compare=False)
     """The SPEC item it was parsed from, for messages."""
+    ends: Fault | None = field(default=None, compare=False, repr=False)
+    """``release``: the hold it ends. The release lets go of the servos that hold blocked, whatever
+    their IDs are by then (a hand on a shaft does not follow an ID written in between)."""
 
     def applies_to(self, servo_id: int) -> bool:
         return self.ids is None or servo_id in self.ids
@@ -142,7 +145,7 @@ class FaultPlan:
             if f.kind in ("unplug", "brownout") or f.kind in SERVO_KINDS:
                 timed.append(f)
                 if f.kind == "hold" and f.end is not None:
-                    timed.append(Fault("release", f.ids, start=f.end, text=f.text))
+                    timed.append(Fault("release", f.ids, start=f.end, text=f.text, ends=f))
         return sorted(timed, key=lambda f: f.start)  # stable: a release before a hold at its time
 
     def mangle(self, servo_id: int, data: bytes) -> Mangled:
@@ -177,13 +180,12 @@ class FaultPlan:
 
 
 def strike(fault: Fault, servos: Iterable[SimServo]) -> None:
-    """Apply a servo fault (hold, release, heat; :meth:`FaultPlan.events`) at its time to the
-    ``servos`` it names, through the servo's own API, as a test in process would: the physics and
-    the firmware's monitors (overload, overheating, their shutdown) are the servo's."""
+    """Apply a servo fault (hold, release, heat; :meth:`FaultPlan.events`) at its time to
+    ``servos``, those it names (:meth:`SimBus` picks them: by ID, or for a release the servos its
+    hold blocked), through the servo's own API, as a test in process would: the physics and the
+    firmware's monitors (overload, overheating, their shutdown) are the servo's."""
     t = fault.start
     for s in servos:
-        if not fault.applies_to(s.id):
-            continue
         if fault.kind == "hold":
             s.hold(t)
         elif fault.kind == "release":

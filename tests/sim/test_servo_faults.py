@@ -235,3 +235,21 @@ def test_sim_serve_holds_a_servo_on_the_wall_clock() -> None:
     assert held and max(held) - min(held) <= 1 and min(held) < 3000
     alarm = [t for t, _, e in rows if e & 0x80]
     assert alarm and 2.5 < alarm[0] < 3.1, alarm[:1]  # straining from 0.6 s, + 2 s
+
+
+def test_a_hold_lets_go_of_the_servo_it_blocked_even_after_its_id_changed() -> None:
+    """``hold@1:1s-2s`` is a hand on servo 1's shaft: when the host gives that servo ID 5 during
+    the hold, the release at 2 s still frees it (it used to look for ID 1 again and miss it, so
+    the shaft stayed blocked for good), and the servo that takes ID 1 later is not touched."""
+    bus, port, ph = _xl430s("hold@1:1s-2s")
+    bus.advance(1.5)
+    assert bus.servo(1).held
+    assert ph.write1ByteTxRx(port, 1, TORQUE_ENABLE, 0)[:2] == (OK, 0)  # ID is in the EEPROM area
+    assert ph.write1ByteTxRx(port, 1, 7, 5)[:2] == (OK, 0)  # ID (address 7) 1 -> 5
+    bus.advance(1.0)
+    assert not bus.servo(5).held
+    assert ph.write1ByteTxRx(port, 5, TORQUE_ENABLE, 1)[:2] == (OK, 0)
+    start = ph.read4ByteTxRx(port, 5, PRESENT_POSITION)[0]
+    assert ph.write4ByteTxRx(port, 5, GOAL_POSITION, start + 1000)[1] == OK
+    bus.advance(1.0)
+    assert ph.read4ByteTxRx(port, 5, PRESENT_POSITION)[0] == start + 1000  # it moves again
