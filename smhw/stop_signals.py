@@ -108,9 +108,8 @@ class handling(Generic[H]):
                 if _settable(sig, self._even_if_ignored):
                     self._saved[sig] = signal.getsignal(sig)  # (first: a handler set is one to put back)
                     signal.signal(sig, self._dispatch)
-            held, self._held = self._held, []
-            for signum in held:
-                self.handler(signum, None)
+            while self._held:  # (one that comes while the handler runs here is held too: it is next)
+                self.handler(self._held.pop(0), None)
         except BaseException:  # the previous handler of a signal that came just then, or this block's
             self.__exit__(None, None, None)
             raise
@@ -132,9 +131,8 @@ class handling(Generic[H]):
         self, kind: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
     ) -> None:
         raised = _put_back(self._saved)
-        held, self._held = self._held, []
-        for signum in held:
-            self.handler(signum, None)
+        while self._held:
+            self.handler(self._held.pop(0), None)
         if raised is not None:
             raise raised
 

@@ -109,6 +109,25 @@ def test_a_signal_ignored_stays_ignored_unless_the_block_takes_it() -> None:
     assert signal.getsignal(signal.SIGHUP) is signal.SIG_IGN
 
 
+def test_a_signal_that_comes_while_a_held_one_is_handed_on_is_handed_on_next_not_at_the_end() -> None:
+    """A first Ctrl-C held at the block's start is handed to the handler as the block starts; a
+    second one that comes while that handler runs (its frame's caller is the block's start, so it
+    is held too) must follow at once, not wait for the block's end: in a show, the second Ctrl-C
+    is the one that turns torque off at once."""
+    seen: list[int] = []
+
+    def handler(signum: int, frame: FrameType | None) -> None:
+        seen.append(signum)
+        if len(seen) == 1:
+            os.kill(os.getpid(), signal.SIGTERM)  # runs in here, between two bytecodes
+
+    block = handling(handler)
+    block._held.append(signal.SIGINT)  # as if SIGINT had come during the start (see the test below)
+    with block:
+        assert seen == [signal.SIGINT, signal.SIGTERM]
+    assert seen == [signal.SIGINT, signal.SIGTERM]
+
+
 def test_install_and_ignore() -> None:
     replaced = stop_signals.install(raise_interrupt, [signal.SIGTERM])
     assert replaced == {signal.SIGTERM: signal.SIG_DFL}
