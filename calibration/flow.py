@@ -171,7 +171,7 @@ class Calibrator:
         names = [s.name for s in puppet.servos] if servos is None else list(servos)
         unknown = [n for n in names if n not in {s.name for s in puppet.servos}]
         if unknown:
-            raise KeyError(puppet.no_servo(unknown[0]))
+            raise KeyError(puppet.unknown_servo_message(unknown[0]))
         self.names = names
         self.phase: Phase = "idle"
         self.states: dict[str, ServoState] = {}

@@ -115,7 +115,7 @@ def load_steps(path: str | Path, puppet: Puppet) -> Steps:
     sim = spec.sim or SimSetup()
     for name in sim.servos:
         if name not in names:
-            raise file.error(("sim", "servos", name), puppet.no_servo(name))
+            raise file.error(("sim", "servos", name), puppet.unknown_servo_message(name))
     for name, mount in sim.servos.items():
         model = puppet.servo(name).model
         reg = model.role("homing_offset")
@@ -141,7 +141,7 @@ def load_steps(path: str | Path, puppet: Puppet) -> Steps:
         for table in ("hand", "unplug"):
             for name in getattr(step, table):
                 if name not in names:
-                    raise file.error(("step", i, table, name), puppet.no_servo(name))
+                    raise file.error(("step", i, table, name), puppet.unknown_servo_message(name))
     if last != len(order) - 1:
         raise file.error(("step",), f"the steps end at {order[last]!r}; they must go on to 'direction'")
     return Steps(file.path, spec.rate, sim, tuple(spec.step), file)

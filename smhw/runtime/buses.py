@@ -129,7 +129,7 @@ def _start_angles(puppet: Puppet, given: Mapping[str, float] | None) -> dict[str
     names = [s.name for s in puppet.servos]
     for name, angle in (given or {}).items():
         if name not in names:
-            raise ConfigError(puppet.no_servo(name), key="start_angles")
+            raise ConfigError(puppet.unknown_servo_message(name), key="start_angles")
         try:
             value = float(angle)
         except (TypeError, ValueError):

@@ -97,13 +97,13 @@ class CheckContext:
 
     def servo(self, servo: Servo | str) -> Servo:
         """The puppet's servo of that name (a Servo is taken as it is); an unknown name is an
-        SmhwError naming the closest (:meth:`Puppet.no_servo`)."""
+        SmhwError naming the closest (:meth:`Puppet.unknown_servo_message`)."""
         if not isinstance(servo, str):
             return servo
         try:
             return self.puppet.servo(servo)
         except KeyError:
-            raise SmhwError(self.puppet.no_servo(servo)) from None
+            raise SmhwError(self.puppet.unknown_servo_message(servo)) from None
 
     def link(self, servo: Servo | str) -> Link:
         return self._link_of[self.servo(servo).name]

@@ -207,7 +207,7 @@ class Puppet:
                 return s
         raise KeyError(name)
 
-    def no_servo(self, name: str) -> str:
+    def unknown_servo_message(self, name: str) -> str:
         """The message for a servo name this puppet lacks, the one text wherever a name is given
         (a check's read, ``start_angles``, a calibration steps file): the closest names, else all."""
         hint = suggest(str(name), [s.name for s in self.servos], "its servos")

@@ -505,7 +505,7 @@ class Session:
                 [Finding("error", None, str(exc))],
             ) from None
         for f in self.findings:
-            log.warning("start-up check: %s", f)
+            log.warning("start-up warning: %s", f)
         self.watchdog = Watchdog(puppet.servos, self.spec.watchdog, thresholds)
         present = self._read_present()
         outside = ~self.jmap.in_range(present, self.spec.start_tolerance)

@@ -1,5 +1,5 @@
 """A calibration steps file that names a servo the puppet lacks gets the runtime's message
-(``Puppet.no_servo``: the closest names, smhw.textsource.suggest), at its file, line and key."""
+(``Puppet.unknown_servo_message``: the closest names, smhw.textsource.suggest), at its file, line and key."""
 
 from __future__ import annotations
 
@@ -39,5 +39,5 @@ def test_the_calibrator_names_an_unknown_servo_with_the_puppets_one_message() ->
     puppet = load_uncalibrated(CONFIGS / "so101.toml")
     with pytest.raises(KeyError) as got:
         Calibrator(puppet, [], servos=["elbw_flex"])
-    assert got.value.args[0] == puppet.no_servo("elbw_flex")
+    assert got.value.args[0] == puppet.unknown_servo_message("elbw_flex")
     assert "did you mean 'elbow_flex'" in got.value.args[0]

@@ -157,4 +157,5 @@ def test_the_human_torso_reads_the_bodys_own_shoulders_and_the_head_site() -> No
     np.testing.assert_allclose(bar[0], mounts["right_arm"], atol=1e-12)
     np.testing.assert_allclose(bar[-1], mounts["left_arm"], atol=1e-12)
     assert skel.head is not None
-    assert skel.head[0][2] == pytest.approx((HEAD_SITE - SHOULDER_HEIGHT) * 1.75)
+    assert wide.stature is not None
+    assert skel.head[0][2] == pytest.approx((HEAD_SITE - SHOULDER_HEIGHT) * wide.stature)
