@@ -5,22 +5,27 @@ kept so the targets can be found again when the model changes. Run:
 ``.venv/bin/python bench/bench_motor_fit.py --iterations 2000`` (about 15-30 minutes on 2 cores).
 
 It runs the walk program itself (the executor, the kinematic world and its contact events, 12
-footfalls on the human model) with 16 numbers substituted: the three leg poses' hip, knee and ankle
-angles, the three targets' times (fractions of the cycle) and widths (log10 tau), and the legs' loop
-speed. The cost is what the validation measures plus what the world forbids: the mean square
-difference of every cycle with the normative curve, penalties when a cycle's correlation falls
-under the band (0.92 for hip and knee, 0.85 for the ankle, with a margin on the mean), the spread of
-cycle durations, toe scuffs (count and depth), ground penetration beyond 5 mm, and a program that
-does not finish. Nelder-Mead (adaptive) from the program's current values. The model sees only
-targets: the normative curve enters the cost, never the program.
+footfalls on the human model) with its numbers substituted: for every leg pose the program reaches
+``in F * cycle tau T / speed / speed`` (:func:`poses`: terminal_stance, swing and heel_strike in
+the shipped walk, 16 numbers) its hip, knee and ankle angles, its time (a fraction of the cycle)
+and width (log10 tau), and the legs' loop speed. A program with another set of timed leg poses
+(a pre-swing target, say) is read and written the same way. The cost is what the validation
+measures plus what the world forbids: the mean square difference of every cycle with the normative
+curve, penalties when a cycle's correlation falls under the band (0.92 for hip and knee, 0.85 for
+the ankle, with a margin on the mean), the spread of cycle durations, toe scuffs (count and
+depth), ground penetration beyond 5 mm, and a program that does not finish. Nelder-Mead
+(adaptive) from the program's current values. The model sees only targets: the normative curve
+enters the cost, never the program.
 
 ``--timing W`` adds the gait timing (smhw.motor.gaittiming: double support, opposite foot-off and
 contact, foot-off), W per unit of cycle fraction each foot's mean lies outside its band, and
 ``--ankle-range W`` W per degree the ankle's range of motion lies under 25 deg (both 0 by default:
 the cost the shipped walk was fitted with); ``--correlation-weight`` (300) and ``--rms-limit``
-(none) weigh the bands harder, ``--start NAME=VALUE`` moves the start (names: :data:`NAMES`) and
-``--simplex`` scales the first simplex's time and tau steps. The refits tried with them are in
-bench/RESULTS.md, "Walk refit with the gait timing".
+(none) weigh the bands harder, ``--start NAME=VALUE`` moves the start (names: :func:`names`),
+``--only NAME`` fits a subset (the others stay as started), ``--simplex`` scales the first
+simplex's time and tau steps, ``--evaluations N`` stops after N walks and ``--write FILE`` keeps
+the best program so far in FILE. The refits tried with them are in bench/RESULTS.md, "Walk refit
+with the gait timing" and "Walk with a pre-swing phase (session 10)".
 """
 
 from __future__ import annotations
@@ -43,16 +48,49 @@ from smhw.motor.walk import prepare, run_program
 
 ROOT = Path(__file__).resolve().parents[1]
 WALK = ROOT / "configs" / "programs" / "walk.smp"
-POSES = ("terminal_stance", "swing", "heel_strike")
+REACH = r"reach \w+ (\w+) in (\S+) \* cycle tau (\S+) / speed / speed"
+"""A fitted reach: its pose, its time (a fraction of the cycle) and its width tau (s^2 at speed 1)."""
 POSE = r"pose {name}: hip_flex = (\S+) deg, knee_flex = (\S+) deg, ankle_flex = (\S+) deg"
-TIMING = r"{name} in (\S+) \* cycle tau (\S+) / speed / speed"
+TIMING = r"(?<!\w){name} in (\S+) \* cycle tau (\S+) / speed / speed"
+"""A pose's reach timing (not matching a longer name: ``swing`` is not ``pre_swing``)."""
 QUICK = r"param quick = (\S+) \* speed"
 
 
+def poses(text: str) -> tuple[str, ...]:
+    """The fitted poses: those the program reaches ``in F * cycle tau T / speed / speed``, in the
+    order the program declares them (terminal_stance, pre_swing, swing, heel_strike in the walk).
+    Every reach of one pose must have the same time and tau: one number each to fit."""
+    found: dict[str, tuple[str, str]] = {}
+    for name, when, tau in re.findall(REACH, text):
+        if found.setdefault(name, (when, tau)) != (when, tau):
+            raise SystemExit(f"pose {name!r} is reached with two timings: {found[name]} and {(when, tau)}")
+    declared = [m.group(1) for m in re.finditer(r"^pose (\w+):", text, re.MULTILINE)]
+    missing = [n for n in found if not re.search(POSE.format(name=n), text)]
+    if missing:
+        raise SystemExit(
+            f"fitted poses without 'hip_flex = .. deg, knee_flex = .. deg, ankle_flex = .. deg': {missing}"
+        )
+    return tuple(n for n in declared if n in found)
+
+
+def names(text: str) -> tuple[str, ...]:
+    """The fitted numbers' names for ``--start NAME=VALUE`` (in :func:`read`'s order)."""
+    ps = poses(text)
+    return (
+        *(f"{p}.{j}" for p in ps for j in ("hip", "knee", "ankle")),
+        *(f"{p}.time" for p in ps),
+        *(f"{p}.log_tau" for p in ps),
+        "quick",
+    )
+
+
 def read(text: str) -> NDArray[np.float64]:
-    """The 16 numbers as the program has them: 9 angles (deg), 3 times, 3 log10 tau, loop speed."""
-    angles = [float(v) for p in POSES for v in re.search(POSE.format(name=p), text).groups()]  # type: ignore[union-attr]
-    timing = [re.search(TIMING.format(name=p), text).groups() for p in POSES]  # type: ignore[union-attr]
+    """The numbers as the program has them: per fitted pose (:func:`poses`) 3 angles (deg), then
+    every pose's time, every pose's log10 tau, and the legs' loop speed (16 numbers for 3 poses,
+    21 for 4)."""
+    ps = poses(text)
+    angles = [float(v) for p in ps for v in re.search(POSE.format(name=p), text).groups()]  # type: ignore[union-attr]
+    timing = [re.search(TIMING.format(name=p), text).groups() for p in ps]  # type: ignore[union-attr]
     quick = float(re.search(QUICK, text).group(1))  # type: ignore[union-attr]
     fractions = [float(a) for a, _ in timing]
     taus = [float(np.log10(float(b))) for _, b in timing]
@@ -60,8 +98,10 @@ def read(text: str) -> NDArray[np.float64]:
 
 
 def write(text: str, x: NDArray[np.float64]) -> str:
-    """The program with the 16 numbers put in."""
-    for i, p in enumerate(POSES):
+    """The program with the numbers put in (:func:`read`'s order)."""
+    ps = poses(text)
+    n = len(ps)
+    for i, p in enumerate(ps):
         h, k, a = x[3 * i : 3 * i + 3]
         text = re.sub(
             POSE.format(name=p),
@@ -70,19 +110,10 @@ def write(text: str, x: NDArray[np.float64]) -> str:
         )
         text = re.sub(
             TIMING.format(name=p),
-            f"{p} in {x[9 + i]:.3f} * cycle tau {10 ** x[12 + i]:.2g} / speed / speed",
+            f"{p} in {x[3 * n + i]:.3f} * cycle tau {10 ** x[4 * n + i]:.2g} / speed / speed",
             text,
         )
-    return re.sub(QUICK, f"param quick = {x[15]:.2f} * speed", text)
-
-
-NAMES = (
-    *(f"{p}.{j}" for p in POSES for j in ("hip", "knee", "ankle")),
-    *(f"{p}.time" for p in POSES),
-    *(f"{p}.log_tau" for p in POSES),
-    "quick",
-)
-"""The 16 numbers' names for ``--start NAME=VALUE`` (in :func:`read`'s order)."""
+    return re.sub(QUICK, f"param quick = {x[5 * n]:.2f} * speed", text)
 
 
 def cost(
@@ -129,7 +160,13 @@ def cost(
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--iterations", type=int, default=2000)
+    ap.add_argument(
+        "--evaluations", type=int, default=None, help="stop after this many walks (cost evaluations)"
+    )
     ap.add_argument("--program", default=str(WALK))
+    ap.add_argument(
+        "--write", metavar="FILE", help="write the best program so far to FILE (each time it improves)"
+    )
     ap.add_argument(
         "--timing", type=float, default=0.0, help="weight of the gait timing's distance to its bands"
     )
@@ -143,30 +180,70 @@ def main() -> None:
         "--rms-limit", type=float, default=math.inf, help="penalise hip and knee RMS above this (deg)"
     )
     ap.add_argument(
-        "--start", action="append", default=[], metavar="NAME=VALUE", help=f"start value: {NAMES}"
+        "--start",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="start value of one number (names: POSE.hip|knee|ankle, POSE.time, POSE.log_tau, quick)",
     )
     ap.add_argument(
         "--simplex", type=float, default=1.0, help="scale of the first simplex's time and tau steps"
+    )
+    ap.add_argument(
+        "--only",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help="fit only these numbers (repeatable; the others keep their start values)",
     )
     args = ap.parse_args()
     weights = (args.timing, args.ankle_range, args.correlation_weight, args.rms_limit)
     text = Path(args.program).read_text()
     x0 = read(text)
+    known = names(text)
     for item in args.start:
         name, value = item.split("=")
-        x0[NAMES.index(name)] = float(value)
-    step = np.array([2, 2, 3, 2, 4, 3, 2, 2, 3, *[0.02 * args.simplex] * 3, *[0.1 * args.simplex] * 3, 0.1])
-    simplex = np.array([x0] + [x0 + np.eye(len(x0))[i] * step[i] for i in range(len(x0))])
-    print(f"start: cost {cost(x0, text, 12, *weights):.1f}")
+        if name not in known:
+            raise SystemExit(f"--start {item}: unknown number {name!r}; this program's: {', '.join(known)}")
+        x0[known.index(name)] = float(value)
+    unknown = [o for o in args.only if o not in known]
+    if unknown:
+        raise SystemExit(f"--only {unknown[0]}: unknown number; this program's: {', '.join(known)}")
+    free = [known.index(o) for o in args.only] if args.only else list(range(len(x0)))
+    n = len(poses(text))
+    step = np.array([*[2, 3, 3] * n, *[0.02 * args.simplex] * n, *[0.1 * args.simplex] * n, 0.1])[free]
+    y0 = x0[free]
+    simplex = np.array([y0] + [y0 + np.eye(len(y0))[i] * step[i] for i in range(len(y0))])
+    best = [math.inf]
+
+    def full(y: NDArray[np.float64]) -> NDArray[np.float64]:
+        x = x0.copy()
+        x[free] = y
+        return x
+
+    def scored(y: NDArray[np.float64]) -> float:
+        x = full(y)
+        c = cost(x, text, 12, *weights)
+        if c < best[0]:
+            best[0] = c
+            print(f"cost {c:.1f}: {json.dumps([round(float(v), 4) for v in x])}", flush=True)
+            if args.write:
+                Path(args.write).write_text(write(text, x))
+        return c
+
+    print(f"start: {len(y0)} of {len(x0)} numbers ({', '.join(known[i] for i in free)})", flush=True)
     options = {"maxiter": args.iterations, "initial_simplex": simplex, "adaptive": True, "xatol": 1e-3}
-    r = minimize(
-        cost, x0, args=(text, 12, *weights), method="Nelder-Mead", options={**options, "fatol": 0.05}
-    )
-    print(f"best: cost {r.fun:.1f}: {json.dumps([round(float(v), 4) for v in r.x])}")
-    for line in write(text, r.x).splitlines():
+    if args.evaluations:
+        options["maxfev"] = args.evaluations
+    r = minimize(scored, y0, method="Nelder-Mead", options={**options, "fatol": 0.05})
+    x = full(r.x)
+    print(f"best: cost {r.fun:.1f} after {r.nfev} walks: {json.dumps([round(float(v), 4) for v in x])}")
+    fitted = poses(text)
+    for line in write(text, x).splitlines():
         if (
-            line.startswith(("pose terminal_stance", "pose swing", "pose heel_strike", "param quick"))
-            or " * cycle tau " in line
+            line.startswith(tuple(f"pose {p}:" for p in fitted))
+            or line.startswith("param quick")
+            or (" * cycle tau " in line)
         ):
             print(line)
 
