@@ -96,6 +96,9 @@ class _Instance:
     target_t: float = math.inf
     children: list[_Instance] = field(default_factory=list)
     done: bool = False
+    stopped: bool = False
+    """Stopped by its parent (a ``first:`` whose other branch ended): gone from the tree, but maybe
+    still in the list a pass of :meth:`Executor.step` is going through, which must skip it."""
 
 
 class Executor:
@@ -155,7 +158,7 @@ class Executor:
         while changed:
             changed = False
             for inst in self._running():
-                if inst.done:
+                if inst.done or inst.stopped:
                     continue
                 st = inst.fsm.states[inst.state]
                 if st.waits and inst.entered_cycle == self.cycle:
@@ -295,6 +298,7 @@ class Executor:
         for child in inst.children:
             self._stop(child, t)
         inst.children = []
+        inst.stopped = True
         if not inst.done:
             self._record(t, inst, inst.state, INACTIVE, "stopped: another branch ended", "(stopped)")
 

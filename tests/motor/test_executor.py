@@ -197,3 +197,31 @@ def test_program_start_is_logged(human: Body, caplog: pytest.LogCaptureFixture) 
     assert "m: [-1] -> [0] start (program start)" in text
     assert "wait 0.1 s" in text and "(after 0.1 s)" in text
     assert math.isfinite(ex.transitions[-1].t)
+
+
+def test_a_branch_stopped_by_first_takes_no_step_in_the_cycle_it_is_stopped(human: Body) -> None:
+    """``first:`` stops its other branches when one ends; a stopped branch that was inside an
+    ``all:`` must not then see "all of its (now no) branches ended" and go on in the same cycle:
+    it used to send the reach after the ``all:``, after the stop, and the chain went there
+    instead of to the pose the program ends on."""
+    ex, ctl = setup(
+        "machine m:\n"
+        "    first:\n"
+        "        all:\n"
+        "            wait 1 s\n"
+        "        and:\n"
+        "            wait 2 s\n"
+        "        reach right_arm up in 0.5 s until elapsed\n"
+        "    or:\n"
+        "        await halt\n"
+        "    reach right_arm down in 0.5 s until elapsed\n"
+        "machine stopper:\n"
+        "    wait 0.3 s\n"
+        "    emit halt\n",
+        human,
+    )
+    run(ex, ctl, 5)
+    assert ex.done
+    assert [s.target.t - s.t for s in ex.sent] == pytest.approx([0.5], abs=1e-9)
+    assert ex.sent[0].t == pytest.approx(0.3, abs=0.011)  # only 'down', sent when halt came
+    assert entered(ex, "m", "reach right_arm up in 0.5 s until elapsed") == []
