@@ -87,15 +87,6 @@ def normative_curve(joint: str, pct: ArrayLike | None = None) -> F64:
     return out
 
 
-def heel_strikes(t: ArrayLike, contact: ArrayLike) -> F64:
-    """Times where ``contact`` (1 on the ground, 0 in the air) goes from 0 to 1."""
-    tt = np.asarray(t, dtype=float)
-    c = np.asarray(contact, dtype=float) > 0.5
-    idx = np.flatnonzero(~c[:-1] & c[1:]) + 1
-    out: F64 = tt[idx]
-    return out
-
-
 def normalise(t: ArrayLike, angle: ArrayLike, start: float, end: float) -> F64:
     """``angle`` over [start, end] resampled on 0..100 % (linear interpolation)."""
     tt = np.asarray(t, dtype=float)
@@ -204,8 +195,9 @@ class GaitCycles:
     cycle), so a walk of any length is analysed without keeping its trajectory: only the samples
     since the last heel strike, per cycle its times, stance and fits, the running sum of the
     cycles (for the mean) and :data:`DRAWN_CYCLES` cycles for the plot. :func:`analyse` is the same
-    over arrays (a recording read back). :attr:`track` keeps the foot's contact transitions for the
-    gait timing (:mod:`smhw.motor.gaittiming`)."""
+    over arrays (a recording read back). The heel strikes that bound the cycles are :attr:`track`'s
+    (:class:`smhw.motor.gaittiming.FootTrack`, fed the same samples), so the joint curves and the
+    gait timing cut the walk at the same instants."""
 
     def __init__(self, leg: str = "left_leg", skip: int = 1, foot: str = "") -> None:
         self.leg = leg
@@ -213,10 +205,7 @@ class GaitCycles:
         """The foot's heel strikes and foot-offs, with the heel's position at each strike."""
         self.skip = skip
         """The first cycles (starting from standing) left out."""
-        self.strikes = 0
         self._norm = {j: normative_curve(j) for j in JOINTS}
-        self._prev: bool | None = None
-        """The previous sample's contact (None before the first sample)."""
         self._since: list[list[float]] | None = None
         """Samples (t, hip, knee, ankle, contact) from the last heel strike on (None before it)."""
         self._seen = 0
@@ -234,17 +223,14 @@ class GaitCycles:
     ) -> None:
         """One sample: angles (rad), the foot's contact (1 on the ground, 0 in the air) and its
         heel's forward position (m; NaN: unknown)."""
-        self.track.add(t, contact, x)
-        on = contact > 0.5
+        struck = self.track.add(t, contact, x)
         sample = [t, hip, knee, ankle, contact]
         if self._since is not None:
             self._since.append(sample)
-        if on and self._prev is False:  # a heel strike: 0 -> 1
-            self.strikes += 1
+        if struck:
             if self._since is not None:
                 self._cycle(np.array(self._since))
             self._since = [sample]
-        self._prev = on
 
     def _cycle(self, samples: F64) -> None:
         """A whole cycle, heel strike to heel strike (both samples included)."""
@@ -271,8 +257,9 @@ class GaitCycles:
     def analysis(self) -> GaitAnalysis:
         """The cycles so far against the normative curves; ValueError if there is no whole one."""
         if not self.cycles:
+            strikes = len(self.track.strikes)
             raise ValueError(
-                f"{self.leg}: {self.strikes} heel strikes give no whole gait cycle after skipping {self.skip}"
+                f"{self.leg}: {strikes} heel strikes give no whole gait cycle after skipping {self.skip}"
             )
         n = len(self.cycles)
         drawn = {j: np.array([c[j] for c in self._drawn]) for j in JOINTS}

@@ -25,7 +25,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike
 
 BANDS: dict[str, tuple[float, float]] = {
     "double_support": (0.20, 0.25),
@@ -47,9 +46,11 @@ SOURCES = {
 
 
 class FootTrack:
-    """One foot's contact transitions, taken sample by sample (:meth:`add`) or from arrays
-    (:meth:`from_samples`): only the transitions are kept, so a walk of any length costs a few
-    numbers per step."""
+    """One foot's contact transitions, taken sample by sample (:meth:`add`): the one place a heel
+    strike (contact 0 -> 1) and a foot-off (1 -> 0) are told from the contact stream, for the gait
+    timing here and the joint curves' cycles (:class:`smhw.motor.gait.GaitCycles` takes its strikes
+    from its track). Only the transitions are kept, so a walk of any length costs a few numbers per
+    step."""
 
     def __init__(self, name: str) -> None:
         self.name = name
@@ -63,37 +64,21 @@ class FootTrack:
         """Foot-offs: times where the contact goes from 1 to 0."""
         self._on: bool | None = None
 
-    def add(self, t: float, contact: float, x: float = math.nan) -> None:
-        """One sample: the foot's contact (1 on the ground, 0 in the air) and heel position (m)."""
+    def add(self, t: float, contact: float, x: float = math.nan) -> bool:
+        """One sample: the foot's contact (1 on the ground, 0 in the air) and heel position (m).
+        True when it is a heel strike (the first sample never is: nothing came before it)."""
         on = contact > 0.5
+        struck = False
         if self._on is None:
             self.initially_on = on
         elif on and not self._on:
             self.strikes.append(t)
             self.strike_x.append(x)
+            struck = True
         elif self._on and not on:
             self.offs.append(t)
         self._on = on
-
-    @classmethod
-    def from_samples(
-        cls, name: str, t: ArrayLike, contact: ArrayLike, x: ArrayLike | None = None
-    ) -> FootTrack:
-        """The same as :meth:`add` over arrays (a recording's ``world.FOOT.contact`` and ``.x``)."""
-        tt = np.asarray(t, dtype=float)
-        on = np.asarray(contact, dtype=float) > 0.5
-        xx = np.full(tt.shape, math.nan) if x is None else np.asarray(x, dtype=float)
-        out = cls(name)
-        if tt.size == 0:
-            return out
-        out.initially_on = out._on = bool(on[0])
-        up = np.flatnonzero(~on[:-1] & on[1:]) + 1
-        down = np.flatnonzero(on[:-1] & ~on[1:]) + 1
-        out.strikes = tt[up].tolist()
-        out.strike_x = xx[up].tolist()
-        out.offs = tt[down].tolist()
-        out._on = bool(on[-1])
-        return out
+        return struck
 
     def on_at(self, t: float) -> bool:
         """On the ground at ``t`` (a transition at ``t`` counts as done; a strike and a foot-off

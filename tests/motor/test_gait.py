@@ -1,7 +1,9 @@
-"""Gait metrics: the normative curve from the table points, heel strikes, normalised cycles, bands."""
+"""Gait metrics: the normative curve from the table points, cycles between heel strikes, normalised
+cycles, bands."""
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -29,12 +31,15 @@ def test_landmarks_match_the_reference_table() -> None:
     assert int(np.argmax(ankle)) in range(45, 51) and int(np.argmin(ankle)) in range(62, 69)
 
 
-def test_heel_strikes_and_normalisation() -> None:
+def test_cycles_run_between_the_foot_tracks_heel_strikes_and_normalisation() -> None:
     t = np.arange(0, 3.0, 0.01)
     contact = ((t % 1.0) < 0.6).astype(float)
     contact[:5] = 0.0
-    strikes = gait.heel_strikes(t, contact)
-    assert strikes == pytest.approx([0.05, 1.0, 2.0])
+    cycles = gait.GaitCycles("left_leg", skip=0)
+    for ti, ci in zip(t.tolist(), contact.tolist(), strict=True):
+        cycles.add(ti, 0.0, 0.0, 0.0, ci)
+    assert cycles.track.strikes == pytest.approx([0.05, 1.0, 2.0])  # 0 -> 1; the start is no strike
+    assert cycles.cycles == list(itertools.pairwise(cycles.track.strikes))
     cyc = gait.normalise(t, t, 1.0, 2.0)
     assert cyc.shape == (gait.SAMPLES,) and cyc[0] == pytest.approx(1.0) and cyc[-1] == pytest.approx(2.0)
 

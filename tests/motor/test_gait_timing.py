@@ -7,10 +7,21 @@ import math
 
 import numpy as np
 import pytest
+from numpy.typing import ArrayLike
 
 from smhw.motor import gaittiming as gt
 
 DT = 0.001
+
+
+def _track(name: str, t: ArrayLike, contact: ArrayLike, x: ArrayLike | None = None) -> gt.FootTrack:
+    """A foot's track fed one sample at a time, as a walk feeds it."""
+    tt = np.asarray(t, dtype=float)
+    xx = np.full(tt.shape, math.nan) if x is None else np.asarray(x, dtype=float)
+    out = gt.FootTrack(name)
+    for row in np.column_stack([tt, np.asarray(contact, dtype=float), xx]).tolist():
+        out.add(*row)
+    return out
 
 
 def _walk(
@@ -26,7 +37,7 @@ def _walk(
         on = (u < stance) | (t / period < phase)  # standing before its first strike
         k = np.floor(t / period - phase)  # the strike of the current cycle
         x = np.where(on, k * stride + phase * stride, np.nan)
-        out[name] = gt.FootTrack.from_samples(name, t, on.astype(float), x)
+        out[name] = _track(name, t, on, x)
     return out
 
 
@@ -83,22 +94,20 @@ def test_running_has_no_double_support_and_no_opposite_foot_off_in_stance() -> N
     assert not left.passed
 
 
-def test_sample_by_sample_gives_what_the_arrays_give() -> None:
-    tracks = _walk(1.1, 0.6, cycles=4)
-    t = np.arange(0.0, 4 * 1.1, DT)
-    period, stance = 1.1, 0.6
-    on = ((t / period) % 1.0 < stance).astype(float)
-    streamed = gt.FootTrack("left_foot")
-    for ti, ci in zip(t, on, strict=True):
-        streamed.add(float(ti), float(ci))
-    assert streamed.strikes == pytest.approx(tracks["left_foot"].strikes)
-    assert streamed.offs == pytest.approx(tracks["left_foot"].offs)
-    assert streamed.initially_on is True
+def test_a_track_keeps_each_transition_and_the_heel_at_each_strike() -> None:
+    track = gt.FootTrack("left_foot")
+    contact = [1, 0, 1, 1, 0.2, math.nan, 0.9, 1]  # over 0.5 is on the ground; NaN is not
+    struck = [track.add(float(t), c, 10.0 + t) for t, c in enumerate(contact)]
+    assert struck == [False, False, True, False, False, False, True, False]  # the start is no strike
+    assert track.initially_on is True
+    assert track.strikes == [2.0, 6.0] and track.strike_x == [12.0, 16.0]
+    assert track.offs == [1.0, 4.0]
+    assert track.on_at(0.5) and not track.on_at(1.0) and track.on_at(3.5) and not track.on_at(5.0)
 
 
 def test_a_cycle_without_an_event_is_nan_and_fails_its_band() -> None:
-    left = gt.FootTrack.from_samples("left_foot", [0, 1, 2, 3, 4, 5], [0, 1, 0, 1, 0, 1], [0, 0, 1, 1, 2, 2])
-    never = gt.FootTrack.from_samples("right_foot", [0, 5], [1, 1], [0, 0])  # on the ground throughout
+    left = _track("left_foot", [0, 1, 2, 3, 4, 5], [0, 1, 0, 1, 0, 1], [0, 0, 1, 1, 2, 2])
+    never = _track("right_foot", [0, 5], [1, 1], [0, 0])  # on the ground throughout
     timing = gt.measure(left, never, skip=0)
     assert len(timing.cycles) == 2
     assert math.isnan(timing.mean("opposite_foot_off")) and math.isnan(timing.mean("opposite_foot_contact"))
@@ -111,5 +120,5 @@ def test_a_cycle_without_an_event_is_nan_and_fails_its_band() -> None:
 
 
 def test_only_two_feet_are_timed() -> None:
-    one = {"left_foot": gt.FootTrack.from_samples("left_foot", [0, 1], [0, 1])}
+    one = {"left_foot": _track("left_foot", [0, 1], [0, 1])}
     assert gt.measure_feet(one) == []
