@@ -123,6 +123,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     REASON" and 2, like the commands' other output errors.
     """
     # first: imports and config loading take a second or more
+    stop_signals.answered()  # (a signal of an earlier in-process command is not this one's)
     if argv is not None:  # called in-process (not the console script): its handlers back at the end
         with stop_signals.handling(stop_signals.raise_interrupt):
             return _main(argv)
@@ -147,6 +148,7 @@ def _main(argv: Sequence[str] | None) -> int:
             return 2
         error = None
         try:
+            stop_signals.raise_if_swallowed()  # one that came while the command's modules loaded
             with command_line():  # errors name the command's flags, not the Python parameters
                 code = int(func(args) or 0)
         except SmhwError as exc:
@@ -157,6 +159,7 @@ def _main(argv: Sequence[str] | None) -> int:
         sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's last flush
         return code
     except KeyboardInterrupt:
+        stop_signals.answered()
         _late_signals(exiting=argv is None)
         with contextlib.suppress(OSError):  # a hang-up: the terminal may be gone
             print(f"{name}: interrupted", file=sys.stderr)

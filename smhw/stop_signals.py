@@ -35,10 +35,33 @@ HANG_UP: signal.Signals | None = getattr(signal, "SIGHUP", None)
 """The terminal went away (a closed window, a dropped SSH session); None: no such signal (Windows)."""
 
 
+_unanswered: list[int] = []
+"""The stop signals :func:`raise_interrupt` turned into KeyboardInterrupt since :func:`answered`."""
+
+
 def raise_interrupt(signum: int, frame: FrameType | None) -> NoReturn:
     """The handler that makes a stop signal a Ctrl-C: KeyboardInterrupt, as Python's own SIGINT
-    handler raises."""
+    handler raises (and notes the signal: :func:`raise_if_swallowed`)."""
+    _unanswered.append(signum)
     raise KeyboardInterrupt
+
+
+def answered() -> None:
+    """The KeyboardInterrupt of the stop signals so far was caught and acted on (or a new command
+    starts in this process): they are no longer unanswered."""
+    _unanswered.clear()
+
+
+def raise_if_swallowed() -> None:
+    """KeyboardInterrupt again if a stop signal's KeyboardInterrupt was swallowed.
+
+    Python drops an exception raised in a finalizer or a weakref callback ("Exception ignored
+    in ..."), and a handler runs wherever the main thread is: the import system's module locks
+    have such callbacks, so a SIGTERM during a command's imports could be lost, and a show would
+    then play to its end. Call this before a step that a stop must prevent (a show's torque on),
+    where no KeyboardInterrupt can be on its way up."""
+    if _unanswered:
+        raise KeyboardInterrupt
 
 
 class Noted(list[int]):

@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from smhw import stop_signals
 from smhw.bundled import resolve_config
 from smhw.bundled import root as bundled_root
 from smhw.errors import ConfigError
@@ -191,6 +192,7 @@ def run_program(
             if ex.done:
                 break
     except KeyboardInterrupt:  # the cycles run so far are kept: the caller reports and saves them
+        stop_signals.answered()
         interrupted = True
     finally:
         if recorder is not None:

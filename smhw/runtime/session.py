@@ -1450,6 +1450,7 @@ def play(
             check_default_length(length, rows, rows, len(session.controller.record_row()))
         with interrupt_handlers(session) if handle_signals else contextlib.nullcontext():
             try:
+                stop_signals.raise_if_swallowed()  # a stop during start-up that Python dropped: no show
                 session.start()
                 session.run(targets, duration=length, record=record, progress=progress, hooks=hooks)
                 session.let_go_if_asked(HOLD_GRACE_S if handle_signals and session.clock.realtime else 0.0)
