@@ -116,7 +116,9 @@ def human_torso(body: Body, stature: float) -> tuple[list[F64], tuple[F64, float
     pelvis = np.array([0.0, 0.0, (HIPS_HEIGHT - SHOULDER_HEIGHT) * h])
     arms = [c for c in body.chains if c.root_chain is None and _kind(body, c.name) == "arm"]
     mounts = sorted((c.root_origin[:3, 3] for c in arms), key=lambda p: float(p[1]))
-    bar = [np.array([mounts[0], neck, mounts[-1]] if len(mounts) > 1 else [*mounts, neck])] if mounts else []
+    bar: list[F64] = []  # no arm, no bar; one arm: mount to neck; two: mount to mount through it
+    if mounts:
+        bar.append(np.array([mounts[0], neck, mounts[-1]] if len(mounts) > 1 else [mounts[0], neck]))
     hips = np.array([0.0, HIP_HALF_WIDTH * h, 0.0])
     centre = np.array([0.0, 0.0, (HEAD_HEIGHT - SHOULDER_HEIGHT) * h])
     radius = HEAD_RADIUS * h
